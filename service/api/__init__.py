@@ -1,0 +1,1 @@
+"""HTTP layer: pydantic schemas, request conversion and the FastAPI app."""

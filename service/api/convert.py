@@ -1,0 +1,160 @@
+"""Request schema -> core Instance, and core evaluation -> response body (one builder for CLI and server)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from service.api.schemas import LatLonPoint, RouteRequest
+from service.core.charging import ChargerParams
+from service.core.evaluate import RouteEvaluation
+from service.core.geo import wgs84_to_local_m
+from service.core.instance import DEFAULT_MAX_POINTS, Instance, InstanceError
+from service.core.physics import ParameterError, RotorParams
+from service.core.uav import UavParams
+
+ROTOR_FIELDS = (
+    "mass_kg",
+    "air_density",
+    "rotor_radius_m",
+    "rotor_solidity",
+    "profile_drag_coef",
+    "blade_angular_velocity",
+    "induced_power_factor",
+    "fuselage_flat_plate_m2",
+)
+
+
+@dataclass(frozen=True)
+class ParsedRequest:
+    instance: Instance
+    point_ids: list[str | None]
+    geographic: bool
+    lat_lon_deg: np.ndarray | None  # (n+1, 2) for WGS84 requests, base first
+
+
+def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POINTS) -> ParsedRequest:
+    """Validate beyond the schema and build the Instance; raises InstanceError naming the field."""
+    nodes = [request.base, *request.points]
+    kinds = {isinstance(p, LatLonPoint) for p in nodes}
+    if len(kinds) > 1:
+        mixed = [
+            i
+            for i, p in enumerate(nodes)
+            if isinstance(p, LatLonPoint) != isinstance(request.base, LatLonPoint)
+        ]
+        raise InstanceError(
+            "points",
+            "one request uses one coordinate kind: the base and every point must all be x/y or all lat/lon; "
+            f"these differ from the base: {mixed[:20]}",
+            mixed,
+        )
+    if len(request.points) > max_points:
+        raise InstanceError(
+            "points", f"{len(request.points)} task points exceed the limit of {max_points} per request"
+        )
+    ids = [p.id for p in request.points]
+    seen: dict[str, int] = {}
+    duplicates: list[int] = []
+    for index, point_id in enumerate(ids, start=1):
+        if point_id is None:
+            continue
+        if point_id in seen:
+            duplicates += [seen[point_id], index]
+        seen.setdefault(point_id, index)
+    if duplicates:
+        dup = sorted(set(duplicates))
+        raise InstanceError("points", f"duplicate point ids at indices {dup[:20]}", dup)
+
+    geographic = isinstance(request.base, LatLonPoint)
+    lat_lon = None
+    if geographic:
+        lat_lon = np.array([[p.lat, p.lon] for p in nodes])  # type: ignore[union-attr]
+        xy = wgs84_to_local_m(lat_lon[:, 0], lat_lon[:, 1], lat_lon[0, 0], lat_lon[0, 1])
+    else:
+        xy = np.array([[p.x, p.y] for p in nodes])  # type: ignore[union-attr]
+    try:
+        uav = uav_from_spec(request)
+        charger = ChargerParams(**request.charger.model_dump())
+    except ParameterError as err:
+        raise InstanceError(err.field, err.message) from None
+    instance = Instance.build(
+        xy[0],
+        xy[1:],
+        uav=uav,
+        charger=charger,
+        recharge_after_last_trip=request.recharge_after_last_trip,
+        max_points=max_points,
+    )
+    return ParsedRequest(instance=instance, point_ids=ids, geographic=geographic, lat_lon_deg=lat_lon)
+
+
+def uav_from_spec(request: RouteRequest) -> UavParams:
+    spec = request.uav
+    rotor = RotorParams(**{name: getattr(spec, name) for name in ROTOR_FIELDS})
+    return UavParams(
+        speed_mps=spec.speed_mps,
+        battery_wh=spec.battery_wh,
+        soc_min=spec.soc_min,
+        rotor=rotor,
+        flight_power_override_w=spec.flight_power_w,
+        hover_power_override_w=spec.hover_power_w,
+    )
+
+
+def build_response(
+    parsed: ParsedRequest,
+    evaluation: RouteEvaluation,
+    decoding: dict[str, Any],
+    model: dict[str, Any],
+) -> dict[str, Any]:
+    """The API.md response body; every figure comes from the core evaluator."""
+    legs = evaluation.legs
+    leg_rows = [
+        {
+            "from": int(a),
+            "to": int(b),
+            "distance_m": float(d),
+            "flight_s": float(f),
+            "soc_depart": float(sd),
+            "soc_arrive": float(sa),
+            "harvested_j": float(h),
+        }
+        for a, b, d, f, sd, sa, h in zip(
+            legs.from_node.tolist(),
+            legs.to_node.tolist(),
+            legs.distance_m.tolist(),
+            legs.flight_s.tolist(),
+            legs.soc_depart.tolist(),
+            legs.soc_arrive.tolist(),
+            legs.harvested_j.tolist(),
+        )
+    ]
+    body: dict[str, Any] = {
+        "route": evaluation.route,
+        "trips": [
+            {
+                "points": t.points,
+                "distance_m": t.distance_m,
+                "flight_s": t.flight_s,
+                "soc_at_return": t.soc_at_return,
+                "hover_charge_s": t.hover_charge_s,
+            }
+            for t in evaluation.trips
+        ],
+        "legs": leg_rows,
+        "mission_time_s": evaluation.mission_time_s,
+        "flight_time_s": evaluation.flight_time_s,
+        "hover_charge_time_s": evaluation.hover_charge_time_s,
+        "final_recharge_s": evaluation.final_recharge_s,
+        "distance_m": evaluation.distance_m,
+        "max_trip_distance_m": parsed.instance.max_trip_distance_m,
+        "decoding": decoding,
+        "model": model,
+        "point_ids": parsed.point_ids if any(i is not None for i in parsed.point_ids) else None,
+    }
+    if parsed.geographic and parsed.lat_lon_deg is not None:
+        body["coordinates"] = [{"lat": float(a), "lon": float(b)} for a, b in parsed.lat_lon_deg]
+    return body

@@ -1,0 +1,143 @@
+"""Request and response schemas of POST /route (../shared/API.md), strict: no silent coercion."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+StrictFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+class XYPoint(_Strict):
+    """A point in the local metric frame: x east, y north, metres."""
+
+    x: StrictFloat
+    y: StrictFloat
+    id: str | None = Field(default=None, max_length=200)
+
+
+class LatLonPoint(_Strict):
+    """A WGS84 point in degrees."""
+
+    lat: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-90.0, le=90.0)]
+    lon: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-180.0, le=180.0)]
+    id: str | None = Field(default=None, max_length=200)
+
+
+Point = XYPoint | LatLonPoint
+
+
+class UavSpec(_Strict):
+    """UAV parameters; every field defaults to PROBLEM.md section 2."""
+
+    speed_mps: StrictFloat = 10.0
+    battery_wh: StrictFloat = 43.8
+    soc_min: StrictFloat = 0.2
+    mass_kg: StrictFloat = 1.0
+    air_density: StrictFloat = 1.225
+    rotor_radius_m: StrictFloat = 0.25
+    rotor_solidity: StrictFloat = 0.0998
+    profile_drag_coef: StrictFloat = 0.012
+    blade_angular_velocity: StrictFloat = 400.0
+    induced_power_factor: StrictFloat = 0.05
+    fuselage_flat_plate_m2: StrictFloat = 0.0079
+    flight_power_w: StrictFloat | None = None
+    hover_power_w: StrictFloat | None = None
+
+
+class ChargerSpec(_Strict):
+    """Wireless charger at the base; defaults as PROBLEM.md section 3 fixes them."""
+
+    tx_power_dbw: StrictFloat = 58.0
+    tx_gain_dbi: StrictFloat = 58.0
+    rx_gain_dbi: StrictFloat = 0.0
+    frequency_hz: StrictFloat = 915e6
+    rf_dc_efficiency: StrictFloat = 0.6
+    activation_power_dbw: StrictFloat = 17.0
+    hover_height_m: StrictFloat = 10.0
+    max_charge_power_w: StrictFloat | None = None
+
+
+DecodingName = Literal["auto", "greedy", "sample", "beam", "multistart"]
+OutputFormat = Literal["json", "geojson"]
+
+
+class RouteRequest(_Strict):
+    base: Point
+    points: list[Point] = Field(min_length=1)
+    uav: UavSpec = Field(default_factory=UavSpec)
+    charger: ChargerSpec = Field(default_factory=ChargerSpec)
+    latency_budget_ms: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=60000)] | None = None
+    decoding: DecodingName = "auto"
+    samples: Annotated[int, Field(strict=True, ge=1, le=10000)] | None = None
+    beam_width: Annotated[int, Field(strict=True, ge=1, le=5000)] | None = None
+    augment: bool = True
+    refine: bool | None = None
+    recharge_after_last_trip: bool = False
+    seed: Annotated[int, Field(strict=True, ge=0, le=2**32 - 1)] | None = None
+    include_geojson: bool = False
+
+
+class TripOut(BaseModel):
+    points: list[int]
+    distance_m: float
+    flight_s: float
+    soc_at_return: float
+    hover_charge_s: float
+
+
+class LegOut(BaseModel):
+    model_config = ConfigDict(populate_by_name=True)
+
+    from_: int = Field(alias="from", serialization_alias="from")
+    to: int
+    distance_m: float
+    flight_s: float
+    soc_depart: float
+    soc_arrive: float
+    harvested_j: float
+
+
+class DecodingOut(BaseModel):
+    strategy: str
+    width: int | None = None
+    compute_ms: float
+    budget_ms: float | None = None
+    refined: bool = False
+    fallback: bool = False
+    fallback_reason: str | None = None
+
+
+class ModelOut(BaseModel):
+    name: str
+    version: str
+    sha256: str | None = None
+
+
+class RouteResponse(BaseModel):
+    route: list[int]
+    trips: list[TripOut]
+    legs: list[LegOut]
+    mission_time_s: float
+    flight_time_s: float
+    hover_charge_time_s: float
+    final_recharge_s: float
+    distance_m: float
+    max_trip_distance_m: float
+    decoding: DecodingOut
+    model: ModelOut
+    point_ids: list[str | None] | None = None
+    coordinates: list[dict[str, float]] | None = None
+    geojson: dict[str, Any] | None = None
+
+
+class ErrorBody(BaseModel):
+    error: str
+    field: str | None = None
+    point_indices: list[int] = Field(default_factory=list)
+    details: list[dict[str, Any]] | None = None

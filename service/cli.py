@@ -1,0 +1,88 @@
+"""The `uav-route` command: solve, serve, train, export, bench."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from typing import Any
+
+
+def _read_request(path: str) -> dict[str, Any]:
+    text = sys.stdin.read() if path == "-" else open(path, encoding="utf-8").read()
+    return json.loads(text)
+
+
+def solve_request(payload: dict[str, Any], solver: str, time_limit_ms: float | None) -> dict[str, Any]:
+    """Parse, solve with a classical solver, evaluate and build the API response."""
+    from service.api.convert import build_response, request_to_instance
+    from service.api.schemas import RouteRequest
+    from service.core.evaluate import evaluate_route
+    from service.core.trips import ordered_route
+    from service.solvers import solve
+
+    request = RouteRequest.model_validate(payload)
+    parsed = request_to_instance(request)
+    budget_ms = time_limit_ms if time_limit_ms is not None else request.latency_budget_ms
+    start = time.perf_counter()
+    route = ordered_route(parsed.instance, solve(parsed.instance, solver, budget_ms, seed=request.seed or 0))
+    evaluation = evaluate_route(parsed.instance, route)
+    compute_ms = (time.perf_counter() - start) * 1000.0
+    decoding = {
+        "strategy": solver,
+        "width": None,
+        "compute_ms": compute_ms,
+        "budget_ms": budget_ms,
+        "refined": False,
+        "fallback": False,
+        "fallback_reason": None,
+    }
+    model = {"name": f"classical-{solver}", "version": "0", "sha256": None}
+    return build_response(parsed, evaluation, decoding, model)
+
+
+def _format_error(err: Exception) -> str:
+    from pydantic import ValidationError
+
+    if isinstance(err, ValidationError):
+        first = err.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        return f"invalid request: {where}: {first['msg']} ({err.error_count()} error(s))"
+    return f"invalid request: {err}"
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from service.core.instance import InstanceError
+
+    try:
+        payload = _read_request(args.request)
+        body = solve_request(payload, args.solver, args.time_limit_ms)
+    except (OSError, json.JSONDecodeError, ValidationError, InstanceError, ValueError) as err:
+        print(_format_error(err).replace("\n", " "), file=sys.stderr)
+        return 2
+    json.dump(body, sys.stdout)
+    sys.stdout.write("\n")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="uav-route", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p_solve = sub.add_parser("solve", help="solve a request JSON (path or -) and print the response")
+    p_solve.add_argument("request")
+    p_solve.add_argument("--solver", default="cw", choices=["cw", "ortools", "pyvrp"])
+    p_solve.add_argument("--time-limit-ms", type=float, default=None)
+    p_solve.set_defaults(func=cmd_solve)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,42 @@
+"""The policy's normalised frame (PROBLEM.md section 5): the one place that normalises.
+
+Coordinates are shifted so the base is at the origin and divided by the scale s, the
+largest base-to-point distance, so every point lies in the unit disc. The trip range
+becomes r = R / s >= 2 (every point is reachable). Routing in this frame is the same
+problem as in metres; only the per-trip charging terms are not scale-free.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.core.instance import Instance
+
+# The 8 symmetries of the square about the base: (swap x/y, flip x, flip y).
+SYMMETRIES = [(swap, fx, fy) for swap in (False, True) for fx in (1.0, -1.0) for fy in (1.0, -1.0)]
+
+
+@dataclass(frozen=True)
+class PolicyFrame:
+    coords: np.ndarray  # (n+1, 2), base at the origin, max point norm 1
+    range_norm: float  # R / s
+    scale_m: float  # s
+
+
+def policy_frame(instance: Instance) -> PolicyFrame:
+    scale_m = float(instance.depot_distance_m.max())
+    if scale_m <= 0.0:
+        scale_m = 1.0
+    coords = (instance.coords_m - instance.coords_m[0]) / scale_m
+    return PolicyFrame(coords=coords, range_norm=instance.max_trip_distance_m / scale_m, scale_m=scale_m)
+
+
+def symmetric_transforms(coords: np.ndarray, count: int = 8) -> np.ndarray:
+    """The first `count` of the 8 dihedral transforms of base-centred coords, (count, n+1, 2)."""
+    out = []
+    for swap, fx, fy in SYMMETRIES[:count]:
+        xy = coords[:, ::-1] if swap else coords
+        out.append(xy * np.array([fx, fy]))
+    return np.stack(out)
