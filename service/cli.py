@@ -10,8 +10,10 @@ from typing import Any
 
 
 def _read_request(path: str) -> dict[str, Any]:
-    text = sys.stdin.read() if path == "-" else open(path, encoding="utf-8").read()
-    return json.loads(text)
+    if path == "-":
+        return json.loads(sys.stdin.read())
+    with open(path, encoding="utf-8") as handle:
+        return json.load(handle)
 
 
 def solve_request(payload: dict[str, Any], solver: str, time_limit_ms: float | None) -> dict[str, Any]:
