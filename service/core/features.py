@@ -25,11 +25,17 @@ class PolicyFrame:
     scale_m: float  # s
 
 
+def normalise_coords(coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Batched (..., n+1, 2) -> base-centred coords with max point norm 1, and the scale s."""
+    shifted = coords - coords[..., :1, :]
+    scale = np.linalg.norm(shifted, axis=-1).max(axis=-1)
+    scale = np.where(scale > 0.0, scale, 1.0)
+    return shifted / scale[..., None, None], scale
+
+
 def policy_frame(instance: Instance) -> PolicyFrame:
-    scale_m = float(instance.depot_distance_m.max())
-    if scale_m <= 0.0:
-        scale_m = 1.0
-    coords = (instance.coords_m - instance.coords_m[0]) / scale_m
+    coords, scale = normalise_coords(instance.coords_m)
+    scale_m = float(scale)
     return PolicyFrame(coords=coords, range_norm=instance.max_trip_distance_m / scale_m, scale_m=scale_m)
 
 

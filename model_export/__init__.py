@@ -1,0 +1,1 @@
+"""Offline trainer (PyTorch): attention policy, RL training, ONNX export."""

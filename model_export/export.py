@@ -1,0 +1,177 @@
+"""Export a trained policy to ONNX (encoder + one decoder step) with a manifest.
+
+Files written to the output directory:
+- `encoder.onnx`: coords (B, N+1, 2), range_norm (B,) -> node_embeddings, glimpse_key,
+  glimpse_val, logit_key, graph_context (run once per instance);
+- `decoder.onnx`: that fixed context plus range_norm (B,), last_node (B, R) int64,
+  remaining_range (B, R), mask (B, R, N+1) bool -> log_probs (B, R, N+1);
+- `policy.pt`: the torch weights and config (for resuming / fine-tuning);
+- `manifest.json`: opset, input/output names, normalisation, training config and
+  duration, validation figures, and the sha256 of every file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from model_export.model import AttentionPolicy, PolicyConfig
+
+OPSET = 17
+ENCODER_INPUTS = ["coords", "range_norm"]
+ENCODER_OUTPUTS = ["node_embeddings", "glimpse_key", "glimpse_val", "logit_key", "graph_context"]
+DECODER_INPUTS = ENCODER_OUTPUTS + ["range_norm", "last_node", "remaining_range", "mask"]
+DECODER_OUTPUTS = ["log_probs"]
+NORMALISATION = (
+    "service.core.features.policy_frame: coords minus the base, divided by s = the largest "
+    "base-to-point distance; range_norm = R / s; remaining_range in the same unit"
+)
+
+
+class _Encoder(nn.Module):
+    def __init__(self, policy: AttentionPolicy):
+        super().__init__()
+        self.encoder = policy.encoder
+
+    def forward(self, coords, range_norm):
+        return self.encoder(coords, range_norm)
+
+
+def sha256_file(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def export_policy(
+    policy: AttentionPolicy,
+    out_dir: str | Path,
+    name: str = "uav-route-attention",
+    version: str = "0",
+    training: dict | None = None,
+    validation: dict | None = None,
+) -> dict:
+    """Write the ONNX pair, the torch weights and the manifest; returns the manifest."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    policy = policy.eval().cpu()
+    cfg = policy.cfg
+    batch, nodes, rollouts = 2, 11, 3
+    coords = torch.rand(batch, nodes, 2) * 2 - 1
+    coords[:, 0] = 0.0
+    range_norm = torch.full((batch,), 4.0)
+    with torch.no_grad():
+        enc_out = policy.encoder(coords, range_norm)
+    torch.onnx.export(
+        _Encoder(policy),
+        (coords, range_norm),
+        out / "encoder.onnx",
+        input_names=ENCODER_INPUTS,
+        output_names=ENCODER_OUTPUTS,
+        dynamic_axes={
+            "coords": {0: "batch", 1: "nodes"},
+            "range_norm": {0: "batch"},
+            "node_embeddings": {0: "batch", 1: "nodes"},
+            "glimpse_key": {0: "batch", 2: "nodes"},
+            "glimpse_val": {0: "batch", 2: "nodes"},
+            "logit_key": {0: "batch", 1: "nodes"},
+            "graph_context": {0: "batch"},
+        },
+        opset_version=OPSET,
+        dynamo=False,
+    )
+    last_node = torch.zeros(batch, rollouts, dtype=torch.long)
+    remaining = torch.full((batch, rollouts), 4.0)
+    mask = torch.ones(batch, rollouts, nodes, dtype=torch.bool)
+    mask[..., 0] = False
+    torch.onnx.export(
+        policy.decoder,
+        (*enc_out, range_norm, last_node, remaining, mask),
+        out / "decoder.onnx",
+        input_names=DECODER_INPUTS,
+        output_names=DECODER_OUTPUTS,
+        dynamic_axes={
+            "node_embeddings": {0: "batch", 1: "nodes"},
+            "glimpse_key": {0: "batch", 2: "nodes"},
+            "glimpse_val": {0: "batch", 2: "nodes"},
+            "logit_key": {0: "batch", 1: "nodes"},
+            "graph_context": {0: "batch"},
+            "range_norm": {0: "batch"},
+            "last_node": {0: "batch", 1: "rollouts"},
+            "remaining_range": {0: "batch", 1: "rollouts"},
+            "mask": {0: "batch", 1: "rollouts", 2: "nodes"},
+            "log_probs": {0: "batch", 1: "rollouts", 2: "nodes"},
+        },
+        opset_version=OPSET,
+        dynamo=False,
+    )
+    torch.save({"policy": policy.state_dict(), "config": cfg.to_dict()}, out / "policy.pt")
+    files = ["encoder.onnx", "decoder.onnx", "policy.pt"]
+    manifest = {
+        "name": name,
+        "version": version,
+        "exported_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "opset": OPSET,
+        "policy_config": cfg.to_dict(),
+        "encoder": {"file": "encoder.onnx", "inputs": ENCODER_INPUTS, "outputs": ENCODER_OUTPUTS},
+        "decoder": {"file": "decoder.onnx", "inputs": DECODER_INPUTS, "outputs": DECODER_OUTPUTS},
+        "normalisation": NORMALISATION,
+        "training": training or {},
+        "validation": validation or {},
+        "files": {f: {"sha256": sha256_file(out / f), "bytes": (out / f).stat().st_size} for f in files},
+    }
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest
+
+
+def load_policy(checkpoint: str | Path) -> tuple[AttentionPolicy, dict]:
+    """A policy from a trainer checkpoint (last.pt/best.pt) or an exported policy.pt."""
+    state = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    raw_cfg = state.get("config", {})
+    cfg = PolicyConfig(**raw_cfg.get("policy", raw_cfg if "embed_dim" in raw_cfg else {}))
+    policy = AttentionPolicy(cfg)
+    policy.load_state_dict(state["policy"])
+    return policy, state
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="uav-route export", description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", nargs="?", help="trainer checkpoint (.pt); omit with --untrained")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--untrained", action="store_true", help="export a freshly initialised policy")
+    parser.add_argument("--name", default="uav-route-attention")
+    parser.add_argument("--version", default="0")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    if args.untrained:
+        torch.manual_seed(args.seed)
+        policy, state = AttentionPolicy(), {}
+    elif args.checkpoint:
+        policy, state = load_policy(args.checkpoint)
+    else:
+        parser.error("give a checkpoint or --untrained")
+    history = state.get("history", [])
+    training = {
+        "config": state.get("config"),
+        "steps": state.get("step"),
+        "epochs": state.get("epoch"),
+        "train_time_s": state.get("elapsed_s"),
+    }
+    manifest = export_policy(
+        policy, args.out, args.name, args.version, training, history[-1] if history else {}
+    )
+    print(json.dumps({k: manifest[k] for k in ("name", "version", "files")}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

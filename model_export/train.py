@@ -1,0 +1,370 @@
+"""REINFORCE training of the attention policy, CPU-friendly and resumable.
+
+Two baselines:
+- `pomo` (default): one rollout per forced first point (POMO), the shared mean of an
+  instance's rollouts as baseline, plus an exact first-step term: the forced rollouts
+  give the cost of every first move, so the first-step distribution is trained on
+  the expected cost sum_a p(a) (L_a - mean) / mean. This trains the single greedy
+  rollout from the base too, which plain multi-start training never does.
+- `rollout`: the paper's greedy-rollout baseline (a frozen copy, replaced when the
+  trained policy beats it on the validation set).
+
+Curriculum over the problem size; validation on a fixed seeded set after every epoch
+with the gap to Clarke-Wright; CSV log, PNG curve, `last.pt` and `best.pt`.
+Runs under torchrun (gloo on CPU, nccl on GPU).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.distributed as dist
+
+from model_export.data import InstanceBatch, sample_instances, validation_set
+from model_export.model import AttentionPolicy, PolicyConfig
+from model_export.rollout import PolicyRollout
+
+
+@dataclass
+class Phase:
+    n_min: int
+    n_max: int
+    minutes: float
+
+
+@dataclass
+class TrainConfig:
+    run_dir: str = "runs/policy"
+    phases: list[Phase] = field(
+        default_factory=lambda: [Phase(10, 30, 18), Phase(20, 60, 30), Phase(30, 120, 32), Phase(50, 200, 10)]
+    )
+    rollout_budget: int = 640  # B * R per batch (rollouts per optimiser step)
+    max_rollouts: int = 100  # forced starts per instance (a random subset when n is larger)
+    baseline: str = "pomo"
+    first_step_coef: float = 1.0
+    lr: float = 1e-4
+    grad_clip: float = 1.0
+    seed: int = 1234
+    threads: int = 2
+    steps_per_epoch: int = 250
+    val_seed: int = 20261213
+    val_per_cell: int = 8
+    val_sizes: tuple[int, ...] = (20, 50, 100)
+    max_steps: int | None = None
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+
+    @classmethod
+    def from_dict(cls, raw: dict) -> TrainConfig:
+        raw = dict(raw)
+        raw["phases"] = [Phase(**p) for p in raw.get("phases", [])] or cls().phases
+        raw["policy"] = PolicyConfig(**raw.get("policy", {}))
+        raw["val_sizes"] = tuple(raw.get("val_sizes", (20, 50, 100)))
+        return cls(**raw)
+
+    def to_dict(self) -> dict:
+        return json.loads(json.dumps(asdict(self)))
+
+
+def _tensor(batch: InstanceBatch, device) -> tuple[torch.Tensor, torch.Tensor]:
+    return (
+        torch.tensor(batch.coords, dtype=torch.float32, device=device),
+        torch.tensor(batch.range_norm, dtype=torch.float32, device=device),
+    )
+
+
+def clarke_wright_length(batch: InstanceBatch) -> np.ndarray:
+    """CW length of each instance in the normalised frame (via the numpy core)."""
+    from service.core.instance import Instance
+    from service.core.uav import UavParams
+    from service.solvers.clarke_wright import solve_clarke_wright
+
+    reference_range_m = UavParams().max_trip_distance_m
+    out = []
+    for coords, r in zip(batch.coords, batch.range_norm):
+        scale_m = reference_range_m / r
+        inst = Instance.build(coords[0] * scale_m, coords[1:] * scale_m)
+        route = solve_clarke_wright(inst)
+        xy = inst.coords_m[route]
+        out.append(np.hypot(*(xy[1:] - xy[:-1]).T).sum() / scale_m)
+    return np.array(out)
+
+
+@torch.no_grad()
+def evaluate_policy(rollout: PolicyRollout, batches: list[InstanceBatch], device) -> dict[str, np.ndarray]:
+    """Greedy (one rollout from the base) and multistart (every first point) lengths."""
+    rollout.eval()
+    greedy, multistart = [], []
+    for batch in batches:
+        coords, r = _tensor(batch, device)
+        n = coords.shape[1] - 1
+        length, *_ = rollout(coords, r, 1, greedy=True)
+        greedy.append(length[:, 0].cpu().numpy())
+        starts = torch.arange(1, n + 1, device=device).repeat(len(coords), 1)
+        length, *_ = rollout(coords, r, n, first_nodes=starts, greedy=True)
+        multistart.append(length.min(dim=1).values.cpu().numpy())
+    rollout.train()
+    return {"greedy": np.concatenate(greedy), "multistart": np.concatenate(multistart)}
+
+
+class Trainer:
+    def __init__(self, cfg: TrainConfig, resume: str | None = None):
+        self.cfg = cfg
+        self.distributed = "WORLD_SIZE" in os.environ and int(os.environ["WORLD_SIZE"]) > 1
+        if self.distributed:
+            backend = "nccl" if torch.cuda.is_available() else "gloo"
+            dist.init_process_group(backend)
+            self.rank, self.world = dist.get_rank(), dist.get_world_size()
+        else:
+            self.rank, self.world = 0, 1
+        if torch.cuda.is_available():
+            self.device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
+        else:
+            self.device = torch.device("cpu")
+            torch.set_num_threads(max(1, cfg.threads // self.world))
+        torch.manual_seed(cfg.seed + self.rank)
+        self.rng = np.random.default_rng(cfg.seed + 1000 * self.rank)
+        self.policy = AttentionPolicy(cfg.policy).to(self.device)
+        self.rollout = PolicyRollout(self.policy)
+        self.model: torch.nn.Module = self.rollout
+        if self.distributed:
+            self.model = torch.nn.parallel.DistributedDataParallel(self.rollout, find_unused_parameters=True)
+        self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=cfg.lr)
+        self.step = 0
+        self.epoch = 0
+        self.elapsed_s = 0.0
+        self.best_score = float("inf")
+        self.history: list[dict] = []
+        self.val_batches = validation_set(cfg.val_seed, cfg.val_per_cell, cfg.val_sizes)
+        self.val_cw = np.concatenate([clarke_wright_length(b) for b in self.val_batches])
+        self.baseline_policy: AttentionPolicy | None = None
+        self.run_dir = Path(cfg.run_dir)
+        if resume:
+            self.load(resume)
+        if cfg.baseline == "rollout" and self.baseline_policy is None:
+            self.baseline_policy = copy.deepcopy(self.policy).eval()
+
+    # -- checkpoints ---------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {
+            "policy": self.policy.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "baseline_policy": self.baseline_policy.state_dict() if self.baseline_policy else None,
+            "step": self.step,
+            "epoch": self.epoch,
+            "elapsed_s": self.elapsed_s,
+            "best_score": self.best_score,
+            "history": self.history,
+            "config": self.cfg.to_dict(),
+            "rng": self.rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+        }
+
+    def load(self, path: str) -> None:
+        state = torch.load(path, map_location=self.device, weights_only=False)
+        self.policy.load_state_dict(state["policy"])
+        if "optimizer" in state:
+            self.optimizer.load_state_dict(state["optimizer"])
+            for group in self.optimizer.param_groups:
+                group["lr"] = self.cfg.lr
+        if state.get("baseline_policy") is not None:
+            self.baseline_policy = copy.deepcopy(self.policy).eval()
+            self.baseline_policy.load_state_dict(state["baseline_policy"])
+        self.step = state.get("step", 0)
+        self.epoch = state.get("epoch", 0)
+        self.elapsed_s = state.get("elapsed_s", 0.0)
+        self.best_score = state.get("best_score", float("inf"))
+        self.history = state.get("history", [])
+        if "rng" in state and self.rank == 0:
+            self.rng.bit_generator.state = state["rng"]
+        if "torch_rng" in state:
+            torch.set_rng_state(state["torch_rng"])
+
+    def save(self, name: str) -> None:
+        if self.rank != 0:
+            return
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        tmp = self.run_dir / f".{name}.tmp"
+        torch.save(self.state_dict(), tmp)
+        tmp.replace(self.run_dir / name)
+
+    # -- training ------------------------------------------------------------------
+    def phase_now(self) -> Phase | None:
+        minutes = self.elapsed_s / 60.0
+        for phase in self.cfg.phases:
+            if minutes < phase.minutes:
+                return phase
+            minutes -= phase.minutes
+        return None
+
+    def train_step(self, phase: Phase) -> dict:
+        cfg = self.cfg
+        n = int(self.rng.integers(phase.n_min, phase.n_max + 1))
+        rollouts = min(n, cfg.max_rollouts)
+        batch_size = max(2, cfg.rollout_budget // rollouts)
+        coords, r = _tensor(sample_instances(self.rng, batch_size, n), self.device)
+        if cfg.baseline == "pomo":
+            starts = torch.stack(
+                [torch.randperm(n, device=self.device)[:rollouts] + 1 for _ in range(batch_size)]
+            )
+            length, logp, first_logp, _ = self.model(coords, r, rollouts, first_nodes=starts)
+            mean = length.mean(dim=1, keepdim=True)
+            advantage = ((length - mean) / mean).detach()
+            loss = (advantage * logp).mean()
+            p_first = first_logp.gather(1, starts).exp()
+            p_first = p_first / p_first.sum(dim=1, keepdim=True).clamp_min(1e-12)
+            loss = loss + cfg.first_step_coef * (p_first * advantage).sum(dim=1).mean()
+        else:
+            length, logp, _, _ = self.model(coords, r, 1)
+            with torch.no_grad():
+                base_len, *_ = PolicyRollout(self.baseline_policy)(coords, r, 1, greedy=True)
+            advantage = ((length - base_len) / base_len).detach()
+            loss = (advantage * logp).mean()
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.grad_clip)
+        self.optimizer.step()
+        return {"n": n, "batch": batch_size, "loss": loss.item(), "cost": length.mean().item()}
+
+    def validate(self) -> dict:
+        lengths = evaluate_policy(self.rollout, self.val_batches, self.device)
+        gaps = {k: float(np.mean(v / self.val_cw - 1.0) * 100.0) for k, v in lengths.items()}
+        sizes = np.concatenate([np.full(len(b.coords), b.coords.shape[1] - 1) for b in self.val_batches])
+        per_size = {
+            f"{k}_gap_n{n}": float(np.mean(v[sizes == n] / self.val_cw[sizes == n] - 1.0) * 100.0)
+            for k, v in lengths.items()
+            for n in self.cfg.val_sizes
+        }
+        return {"greedy_gap_cw_pct": gaps["greedy"], "multistart_gap_cw_pct": gaps["multistart"], **per_size}
+
+    def run(self) -> None:
+        cfg = self.cfg
+        try:
+            from tqdm import tqdm
+        except ImportError:  # pragma: no cover
+            tqdm = None
+        total_s = sum(p.minutes for p in cfg.phases) * 60.0
+        bar = (
+            tqdm(total=int(total_s), initial=int(self.elapsed_s), unit="s", disable=self.rank != 0)
+            if tqdm
+            else None
+        )
+        log_path = self.run_dir / "log.csv"
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        window: list[dict] = []
+        while True:
+            phase = self.phase_now()
+            if phase is None or (cfg.max_steps is not None and self.step >= cfg.max_steps):
+                break
+            start = time.perf_counter()
+            window.append(self.train_step(phase))
+            took = time.perf_counter() - start
+            if self.distributed:
+                took_t = torch.tensor([took], dtype=torch.float64)
+                dist.all_reduce(took_t, op=dist.ReduceOp.MAX)
+                took = float(took_t)
+            self.elapsed_s += took
+            self.step += 1
+            if bar:
+                bar.update(int(self.elapsed_s) - bar.n)
+                bar.set_postfix(n=window[-1]["n"], cost=f"{window[-1]['cost']:.3f}")
+            at_end = self.phase_now() is None or (cfg.max_steps is not None and self.step >= cfg.max_steps)
+            if self.step % cfg.steps_per_epoch == 0 or at_end:
+                self.end_epoch(window, phase, log_path)
+                window = []
+        if bar:
+            bar.close()
+        if self.distributed:
+            dist.destroy_process_group()
+
+    def end_epoch(self, window: list[dict], phase: Phase, log_path: Path) -> None:
+        self.epoch += 1
+        if self.rank == 0:
+            figures = self.validate()
+            row = {
+                "epoch": self.epoch,
+                "step": self.step,
+                "elapsed_min": round(self.elapsed_s / 60.0, 2),
+                "phase_n": f"{phase.n_min}-{phase.n_max}",
+                "train_loss": float(np.mean([w["loss"] for w in window])) if window else float("nan"),
+                "train_cost": float(np.mean([w["cost"] for w in window])) if window else float("nan"),
+                **{k: round(v, 3) for k, v in figures.items()},
+            }
+            self.history.append(row)
+            write_header = not log_path.exists()
+            with log_path.open("a", newline="") as handle:
+                writer = csv.DictWriter(handle, fieldnames=list(row))
+                if write_header:
+                    writer.writeheader()
+                writer.writerow(row)
+            score = 0.5 * (figures["greedy_gap_cw_pct"] + figures["multistart_gap_cw_pct"])
+            if self.cfg.baseline == "rollout" and self.baseline_policy is not None:
+                self.baseline_policy.load_state_dict(self.policy.state_dict())
+            if score < self.best_score:
+                self.best_score = score
+                self.save("best.pt")
+            self.save("last.pt")
+            plot_curve(self.history, self.run_dir / "curve.png")
+            print(json.dumps(row), flush=True)
+        if self.distributed:
+            dist.barrier()
+
+
+def plot_curve(history: list[dict], path: Path) -> None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:  # pragma: no cover
+        return
+    minutes = [h["elapsed_min"] for h in history]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(minutes, [h["greedy_gap_cw_pct"] for h in history], label="greedy")
+    ax.plot(minutes, [h["multistart_gap_cw_pct"] for h in history], label="multistart (no augmentation)")
+    ax.axhline(0.0, color="grey", lw=0.8)
+    ax.set_xlabel("training time (min, 2 CPU threads)")
+    ax.set_ylabel("validation gap to Clarke-Wright (%)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="uav-route train", description=__doc__.splitlines()[0])
+    parser.add_argument("--config", help="JSON file with TrainConfig fields")
+    parser.add_argument("--run-dir")
+    parser.add_argument("--resume", help="checkpoint (.pt) to resume from")
+    parser.add_argument("--baseline", choices=["pomo", "rollout"])
+    parser.add_argument("--minutes", type=float, help="scale every phase so the total is this long")
+    parser.add_argument("--max-steps", type=int)
+    parser.add_argument("--steps-per-epoch", type=int)
+    parser.add_argument("--lr", type=float)
+    parser.add_argument("--threads", type=int)
+    args = parser.parse_args(argv)
+    cfg = TrainConfig()
+    if args.config:
+        cfg = TrainConfig.from_dict(json.loads(Path(args.config).read_text()))
+    for name in ("run_dir", "baseline", "max_steps", "steps_per_epoch", "lr", "threads"):
+        if getattr(args, name) is not None:
+            setattr(cfg, name, getattr(args, name))
+    if args.minutes is not None:
+        total = sum(p.minutes for p in cfg.phases)
+        cfg.phases = [Phase(p.n_min, p.n_max, p.minutes * args.minutes / total) for p in cfg.phases]
+    Trainer(cfg, resume=args.resume).run()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
