@@ -2,7 +2,8 @@
 
 Savings s_ij = d(0,i) + d(0,j) - d(i,j), merged in decreasing order while the joined
 trip stays within the safe range R. Above `all_pairs_up_to` points only each point's
-`neighbours` nearest points are candidates, which keeps n = 1000 in tens of ms.
+`neighbours` nearest points are candidates (grid k-NN, no dense matrix), and a point
+that has become interior to a trip is skipped at once, which keeps n = 1000 near 20 ms.
 """
 
 from __future__ import annotations
@@ -11,23 +12,22 @@ import numpy as np
 
 from service.core.instance import Instance
 from service.core.trips import order_trips, trips_to_route
+from service.solvers.neighbours import nearest_neighbours
 
 
 def _candidate_pairs(coords: np.ndarray, neighbours: int, all_pairs_up_to: int):
+    """Candidate pairs (i < j, 1-based): all pairs for small n, else k-nearest-neighbour pairs."""
     n = len(coords) - 1
-    pts = coords[1:]
     if n <= all_pairs_up_to:
         i, j = np.triu_indices(n, k=1)
     else:
         k = min(neighbours, n - 1)
-        diff = pts[:, None, :] - pts[None, :, :]
-        dist2 = np.einsum("ijk,ijk->ij", diff, diff)
-        np.fill_diagonal(dist2, np.inf)
-        nearest = np.argpartition(dist2, k - 1, axis=1)[:, :k]
+        nearest = nearest_neighbours(coords[1:], k)
         i = np.repeat(np.arange(n), k)
         j = nearest.ravel()
         lo, hi = np.minimum(i, j), np.maximum(i, j)
-        pairs = np.unique(lo * n + hi)
+        pairs = np.sort(lo * n + hi)
+        pairs = pairs[np.r_[True, pairs[1:] != pairs[:-1]]]
         i, j = pairs // n, pairs % n
     return i + 1, j + 1
 
@@ -39,40 +39,48 @@ def clarke_wright_trips(
     coords = instance.coords_m
     n = instance.n_points
     d0 = instance.depot_distance_m
-    i_idx, j_idx = _candidate_pairs(coords, neighbours, all_pairs_up_to)
-    dij = np.hypot(*(coords[i_idx] - coords[j_idx]).T)
-    savings = d0[i_idx] + d0[j_idx] - dij
-    order = np.argsort(-savings, kind="stable")
-    order = order[savings[order] > 0]
-
     limit_m = instance.max_trip_distance_m
+    i_idx, j_idx = _candidate_pairs(coords, neighbours, all_pairs_up_to)
+    dij = np.hypot(coords[i_idx, 0] - coords[j_idx, 0], coords[i_idx, 1] - coords[j_idx, 1])
+    savings = d0[i_idx] + d0[j_idx] - dij
+    # a trip through the edge i-j is at least d0[i] + dij + d0[j] long: never mergeable beyond R
+    useful = np.flatnonzero((savings > 0) & (d0[i_idx] + d0[j_idx] + dij <= limit_m))
+    order = useful[np.argsort(-savings[useful], kind="stable")]
+
     routes: dict[int, list[int]] = {p: [p] for p in range(1, n + 1)}
-    length_m = {p: 2.0 * d0[p] for p in range(1, n + 1)}
-    route_of = np.arange(n + 1)
+    length_m = (2.0 * d0).tolist()
+    route_of = list(range(n + 1))
+    interior = bytearray(n + 1)  # once inside a trip, a point can never be merged at again
     for i, j, s in zip(i_idx[order].tolist(), j_idx[order].tolist(), savings[order].tolist()):
+        if interior[i] or interior[j]:
+            continue
         ri, rj = route_of[i], route_of[j]
         if ri == rj:
-            continue
-        a, b = routes[ri], routes[rj]
-        if (a[0] != i and a[-1] != i) or (b[0] != j and b[-1] != j):
             continue
         merged_m = length_m[ri] + length_m[rj] - s
         if merged_m > limit_m:
             continue
-        if a[-1] != i:
-            a.reverse()
-        if b[0] != j:
-            b.reverse()
+        a, b = routes[ri], routes[rj]
+        if len(a) > 1:
+            interior[i] = 1
+            if a[-1] != i:
+                a.reverse()
+        if len(b) > 1:
+            interior[j] = 1
+            if b[0] != j:
+                b.reverse()
         if len(a) < len(b):
             keep, drop = rj, ri
             routes[rj] = a + b
-            route_of[a] = rj
+            for p in a:
+                route_of[p] = rj
         else:
             keep, drop = ri, rj
             a.extend(b)
-            route_of[b] = ri
+            for p in b:
+                route_of[p] = ri
         length_m[keep] = merged_m
-        del routes[drop], length_m[drop]
+        del routes[drop]
     return list(routes.values())
 
 
