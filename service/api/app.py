@@ -1,0 +1,88 @@
+"""The app factory: `create_app(settings)`; the lifespan loads and warms up the planner once.
+
+uvicorn --factory service.api.app:create_app      # or: uav-route serve
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+import anyio
+import anyio.to_thread
+from fastapi import FastAPI
+from fastapi.openapi.utils import get_openapi
+
+from service import __version__
+from service.api.errors import install_handlers
+from service.api.metrics import Metrics, RouteMetricsMiddleware
+from service.api.planning import load_planner
+from service.api.routes import router
+from service.api.schemas import RouteRequest
+from service.api.settings import Settings
+
+log = logging.getLogger("uav_route")
+
+DESCRIPTION = """\
+Online routing for battery-powered rotary-wing UAVs that recharge wirelessly at their base.
+POST a base, task points, UAV and charger to `/route`; get a feasible route with per-leg
+state of charge and hover-charging times (docs/API.md, docs/PROBLEM.md).
+Index convention: 0 is the base station, i is `points[i-1]`.
+Every refusal is a JSON `ErrorBody` naming the field and the point indices.
+"""
+
+
+def build_openapi(app: FastAPI) -> dict[str, Any]:
+    """FastAPI's schema plus RouteRequest, whose body the handler parses itself (strict JSON)."""
+    if app.openapi_schema:
+        return app.openapi_schema
+    schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+    components = schema.setdefault("components", {}).setdefault("schemas", {})
+    request_schema = RouteRequest.model_json_schema(ref_template="#/components/schemas/{model}")
+    components.update(request_schema.pop("$defs", {}))
+    components["RouteRequest"] = request_schema
+    schema["components"]["schemas"] = dict(sorted(components.items()))
+    app.openapi_schema = schema
+    return schema
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """A new app with its own settings, metrics registry and planner (loaded in the lifespan)."""
+    settings = settings or Settings()
+    metrics = Metrics()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        try:
+            state = await anyio.to_thread.run_sync(load_planner, settings)
+        except Exception as err:
+            log.error("%s", err)
+            raise
+        app.state.planner = state
+        app.state.limiter = anyio.CapacityLimiter(settings.planning_concurrency)
+        metrics.set_model(state.model, state.kind, state.ready)
+        log.info(
+            "planner %s ready=%s model=%s concurrency=%d",
+            state.kind,
+            state.ready,
+            state.model.get("name"),
+            settings.planning_concurrency,
+        )
+        try:
+            yield
+        finally:
+            app.state.planner = None
+            metrics.close()
+
+    app = FastAPI(title="uav-route", version=__version__, description=DESCRIPTION, lifespan=lifespan)
+    app.state.settings = settings
+    app.state.metrics = metrics
+    app.state.api_key = settings.read_api_key()
+    app.state.planner = None
+    install_handlers(app)
+    app.include_router(router)
+    app.add_middleware(RouteMetricsMiddleware, metrics=metrics)
+    app.openapi = lambda: build_openapi(app)  # type: ignore[method-assign]
+    return app

@@ -1,0 +1,271 @@
+"""HTTP endpoints: POST /route, GET /healthz, /readyz, /metrics."""
+
+from __future__ import annotations
+
+import hmac
+import json
+import logging
+import time
+from dataclasses import dataclass
+from functools import partial
+from typing import Annotated, Any, Literal
+
+import anyio.to_thread
+from fastapi import APIRouter, Depends, Query, Request
+from fastapi.responses import JSONResponse, Response
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from pydantic import ValidationError
+
+from service.api.convert import ParsedRequest, build_response, request_to_instance
+from service.api.errors import ApiError, from_instance_error, from_validation_error
+from service.api.metrics import Metrics, strategy_label
+from service.api.planning import PlannerState, figures_finite, plan_checked
+from service.api.schemas import ErrorBody, RouteRequest, RouteResponse
+from service.api.settings import Settings
+from service.core.instance import InstanceError
+
+log = logging.getLogger("uav_route.routes")
+
+OutputFormatName = Literal["json", "geojson", "plan", "wpl"]
+FORMAT_MEDIA_TYPES = {
+    "geojson": "application/geo+json",
+    "plan": "application/json",
+    "wpl": "text/plain",
+}
+ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
+    code: {"model": ErrorBody, "description": text}
+    for code, text in {
+        400: "Malformed JSON, or an output format this build cannot render",
+        401: "API key missing or wrong (only when the server has one configured)",
+        413: "Request body larger than the configured limit",
+        415: "Content-Type is not JSON",
+        422: "The request is invalid or cannot be routed; `field` and `point_indices` say where",
+        503: "The service has not finished starting",
+    }.items()
+}
+
+bearer_scheme = HTTPBearer(
+    auto_error=False,
+    description="Only when the server is configured with UAV_ROUTE_API_KEY(_FILE): "
+    "`Authorization: Bearer <key>`.",
+)
+
+router = APIRouter()
+
+
+def get_planner_state(request: Request) -> PlannerState:
+    state = getattr(request.app.state, "planner", None)
+    if state is None:
+        raise ApiError(503, "the service is starting: no planner loaded yet", "not_started")
+    return state
+
+
+async def require_api_key(
+    request: Request,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer_scheme)],
+) -> None:
+    """401 unless the bearer token equals the configured key (constant-time comparison)."""
+    expected: bytes | None = request.app.state.api_key
+    if expected is None:
+        return
+    supplied = credentials.credentials.encode("utf-8") if credentials is not None else b""
+    if credentials is None or not hmac.compare_digest(supplied, expected):
+        raise ApiError(
+            401,
+            "a valid API key is required: send the header `Authorization: Bearer <key>`",
+            "unauthorized",
+            field="Authorization",
+            headers={"WWW-Authenticate": "Bearer"},
+        )
+
+
+PlannerDep = Annotated[PlannerState, Depends(get_planner_state)]
+ApiKeyDep = Annotated[None, Depends(require_api_key)]
+
+
+def _check_content_type(request: Request) -> None:
+    content_type = request.headers.get("content-type")
+    if not content_type:
+        return
+    media = content_type.split(";", 1)[0].strip().lower()
+    if media == "application/json" or media.endswith("+json"):
+        return
+    raise ApiError(
+        415, f"Content-Type must be application/json, got {media!r}", "unsupported_media_type", "Content-Type"
+    )
+
+
+async def _read_body(request: Request, limit: int) -> bytes:
+    too_large = ApiError(413, f"request body exceeds the limit of {limit} bytes", "body_too_large")
+    declared = request.headers.get("content-length")
+    if declared is not None:
+        try:
+            declared_bytes = int(declared)
+        except ValueError:
+            raise ApiError(
+                400, "invalid Content-Length header", "malformed_request", "Content-Length"
+            ) from None
+        if declared_bytes > limit:
+            raise too_large
+    chunks: list[bytes] = []
+    total = 0
+    async for chunk in request.stream():
+        total += len(chunk)
+        if total > limit:
+            raise too_large
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+def _render(fmt: str, body: dict[str, Any], parsed: ParsedRequest) -> tuple[bytes, str]:
+    field = "format" if fmt != "json" else "include_geojson"
+    try:
+        from service.formats import render
+    except ImportError:
+        raise ApiError(
+            400, f"the {fmt} output is not available in this build", "format_unavailable", field
+        ) from None
+    try:
+        content, media_type = render(fmt, body, parsed)
+    except (ValueError, LookupError, NotImplementedError) as err:
+        raise ApiError(400, f"cannot render format {fmt!r}: {err}", "format_unavailable", field) from None
+    if isinstance(content, (dict, list)):
+        content = json.dumps(content, allow_nan=False)
+    if isinstance(content, str):
+        content = content.encode("utf-8")
+    return content, media_type or FORMAT_MEDIA_TYPES.get(fmt, "application/octet-stream")
+
+
+@dataclass(frozen=True)
+class RouteOutcome:
+    content: bytes
+    media_type: str
+    strategy: str
+
+
+def route_sync(
+    raw: bytes, fmt: str, state: PlannerState, settings: Settings, metrics: Metrics, started: float
+) -> RouteOutcome:
+    """Everything CPU-bound for one request, run in one worker thread: parse, plan, check, render."""
+    try:
+        request = RouteRequest.model_validate_json(raw)
+    except ValidationError as err:
+        raise from_validation_error(err) from None
+    try:
+        parsed = request_to_instance(request, max_points=settings.max_points)
+    except InstanceError as err:
+        raise from_instance_error(err) from None
+    except (ValueError, ArithmeticError) as err:
+        log.info("request parameters rejected: %s", err)
+        raise ApiError(
+            422, "the uav/charger parameters are out of any usable range", "invalid_instance"
+        ) from None
+    budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
+    try:
+        checked = plan_checked(state, parsed, request, budget_ms)
+    except InstanceError as err:
+        raise from_instance_error(err) from None
+    if not figures_finite(checked.evaluation):
+        raise ApiError(
+            422,
+            "the uav/charger parameters overflow the reported figures (non-finite times or energies)",
+            "invalid_instance",
+            "uav",
+        )
+    body = build_response(parsed, checked.evaluation, checked.decoding, checked.model)
+    strategy = strategy_label(checked.decoding.get("strategy"))
+    if request.include_geojson:
+        body["geojson"] = json.loads(_render("geojson", body, parsed)[0])
+    if fmt == "json":
+        content, media_type = json.dumps(body, allow_nan=False).encode("utf-8"), "application/json"
+    else:
+        content, media_type = _render(fmt, body, parsed)
+
+    metrics.instance_points.observe(parsed.instance.n_points)
+    compute_ms = checked.decoding.get("compute_ms")
+    if isinstance(compute_ms, (int, float)):
+        metrics.inference_duration.labels(strategy=strategy).observe(compute_ms / 1000.0)
+    if (time.perf_counter() - started) * 1000.0 > budget_ms:
+        metrics.budget_misses.labels(strategy=strategy).inc()
+    cause = checked.fallback_cause or ("planner" if checked.decoding.get("fallback") else None)
+    if cause is not None:
+        metrics.fallbacks.labels(cause=cause).inc()
+    return RouteOutcome(content, media_type, strategy)
+
+
+ROUTE_REQUEST_BODY = {
+    "required": True,
+    "description": "One routing request (docs/API.md). Strict: no string/boolean coercion, no NaN/Infinity.",
+    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/RouteRequest"}}},
+}
+
+
+@router.post(
+    "/route",
+    summary="Plan a feasible route for one UAV",
+    response_class=Response,
+    responses={
+        200: {
+            "description": "A feasible route; `format` picks the representation",
+            "content": {
+                "application/json": {"schema": {"$ref": "#/components/schemas/RouteResponse"}},
+                "application/geo+json": {"schema": {"type": "object"}},
+                "text/plain": {"schema": {"type": "string"}},
+            },
+            "model": RouteResponse,
+        },
+        **ERROR_RESPONSES,
+    },
+    openapi_extra={"requestBody": ROUTE_REQUEST_BODY},
+)
+async def post_route(
+    request: Request,
+    state: PlannerDep,
+    _auth: ApiKeyDep,
+    format: Annotated[
+        OutputFormatName,
+        Query(description="json (default), geojson, plan (QGroundControl) or wpl (QGC waypoint list)"),
+    ] = "json",
+) -> Response:
+    started = time.perf_counter()
+    settings: Settings = request.app.state.settings
+    _check_content_type(request)
+    raw = await _read_body(request, settings.max_body_bytes)
+    work = partial(route_sync, raw, format, state, settings, request.app.state.metrics, started)
+    outcome = await anyio.to_thread.run_sync(work, limiter=request.app.state.limiter)
+    request.state.strategy = outcome.strategy
+    return Response(outcome.content, media_type=outcome.media_type)
+
+
+@router.get("/healthz", summary="Liveness: the process answers")
+async def healthz() -> dict[str, str]:
+    return {"status": "ok"}
+
+
+@router.get(
+    "/readyz",
+    summary="Readiness: the learned model is loaded and warmed up",
+    responses={503: {"description": "Not ready: starting, or serving the classical fallback only"}},
+)
+async def readyz(request: Request) -> JSONResponse:
+    state: PlannerState | None = getattr(request.app.state, "planner", None)
+    if state is None:
+        return JSONResponse({"status": "starting", "planner": None, "model": None, "reason": None}, 503)
+    body = {
+        "status": "ready" if state.ready else "not_ready",
+        "planner": state.kind,
+        "model": state.model,
+        "reason": state.reason,
+    }
+    return JSONResponse(body, status_code=200 if state.ready else 503)
+
+
+@router.get(
+    "/metrics",
+    summary="Prometheus metrics (text exposition format)",
+    response_class=Response,
+    responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}}}},
+)
+async def metrics(request: Request) -> Response:
+    content, media_type = request.app.state.metrics.render()
+    return Response(content, media_type=media_type)
