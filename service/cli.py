@@ -70,6 +70,56 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+def serve_settings(args: argparse.Namespace):
+    """Settings from UAV_ROUTE_* variables, overridden by the flags given on the command line."""
+    from service.api.settings import Settings
+
+    flags = {
+        "host": args.host,
+        "port": args.port,
+        "model_dir": args.model_dir,
+        "workers": args.workers,
+        "threads": args.threads,
+        "degraded_ok": True if args.degraded_ok else None,
+    }
+    return Settings(**{name: value for name, value in flags.items() if value is not None})
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    """Run the HTTP service with uvicorn; one worker by default (scale with containers)."""
+    import logging
+    import os
+    import tempfile
+
+    import uvicorn
+    from pydantic import ValidationError
+
+    try:
+        settings = serve_settings(args)
+    except (ValidationError, ValueError) as err:
+        print(f"invalid settings: {err}".replace("\n", " "), file=sys.stderr)
+        return 2
+    logging.basicConfig(
+        level=settings.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s"
+    )
+    common = {"host": settings.host, "port": settings.port, "log_level": settings.log_level}
+    if settings.workers == 1:
+        from service.api.app import create_app
+
+        uvicorn.run(create_app(settings), **common)
+        return 0
+    # Several workers each build their app from the environment; metrics aggregate over them.
+    for name, value in settings.model_dump(exclude_none=True).items():
+        if name not in ("api_key",):
+            os.environ[f"UAV_ROUTE_{name.upper()}"] = str(value)
+    if settings.api_key is not None:
+        os.environ["UAV_ROUTE_API_KEY"] = settings.api_key.get_secret_value()
+    if not os.environ.get("PROMETHEUS_MULTIPROC_DIR"):
+        os.environ["PROMETHEUS_MULTIPROC_DIR"] = tempfile.mkdtemp(prefix="uav-route-metrics-")
+    uvicorn.run("service.api.app:create_app", factory=True, workers=settings.workers, **common)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uav-route", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -78,6 +128,16 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("--solver", default="cw", choices=["cw", "ortools", "pyvrp"])
     p_solve.add_argument("--time-limit-ms", type=float, default=None)
     p_solve.set_defaults(func=cmd_solve)
+    p_serve = sub.add_parser("serve", help="run the HTTP service (settings: UAV_ROUTE_* variables)")
+    p_serve.add_argument("--host", default=None, help="bind address (default 127.0.0.1)")
+    p_serve.add_argument("--port", type=int, default=None, help="port (default 8000)")
+    p_serve.add_argument("--model-dir", default=None, help="exported model directory (default checkpoints/)")
+    p_serve.add_argument("--workers", type=int, default=None, help="worker processes (default 1)")
+    p_serve.add_argument("--threads", type=int, default=None, help="inference threads per worker (default 1)")
+    p_serve.add_argument(
+        "--degraded-ok", action="store_true", help="serve Clarke-Wright routes if the model cannot be loaded"
+    )
+    p_serve.set_defaults(func=cmd_serve)
     return parser
 
 
