@@ -33,6 +33,8 @@ class ParsedRequest:
     point_ids: list[str | None]
     geographic: bool
     lat_lon_deg: np.ndarray | None  # (n+1, 2) for WGS84 requests, base first
+    origin_deg: tuple[float, float] | None = None  # x/y requests: the base's (lat, lon), for exports
+    altitude_m: float = 30.0  # flight altitude of exported missions, above the base
 
 
 def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POINTS) -> ParsedRequest:
@@ -88,7 +90,14 @@ def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POI
         recharge_after_last_trip=request.recharge_after_last_trip,
         max_points=max_points,
     )
-    return ParsedRequest(instance=instance, point_ids=ids, geographic=geographic, lat_lon_deg=lat_lon)
+    return ParsedRequest(
+        instance=instance,
+        point_ids=ids,
+        geographic=geographic,
+        lat_lon_deg=lat_lon,
+        origin_deg=None if request.origin is None else (request.origin.lat, request.origin.lon),
+        altitude_m=request.altitude_m,
+    )
 
 
 def uav_from_spec(request: RouteRequest) -> UavParams:

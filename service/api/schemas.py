@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 StrictFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 
@@ -64,7 +64,14 @@ class ChargerSpec(_Strict):
 
 
 DecodingName = Literal["auto", "greedy", "sample", "beam", "multistart"]
-OutputFormat = Literal["json", "geojson"]
+OutputFormat = Literal["json", "geojson", "plan", "wpl"]
+
+
+class Origin(_Strict):
+    """WGS84 position of the base station of an x/y request (geographic exports only)."""
+
+    lat: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-90.0, le=90.0)]
+    lon: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-180.0, le=180.0)]
 
 
 class RouteRequest(_Strict):
@@ -81,6 +88,21 @@ class RouteRequest(_Strict):
     recharge_after_last_trip: bool = False
     seed: Annotated[int, Field(strict=True, ge=0, le=2**32 - 1)] | None = None
     include_geojson: bool = False
+    origin: Origin | None = Field(
+        default=None,
+        description="x/y requests only: the base station's WGS84 {lat, lon}, needed for the "
+        "geojson, plan and wpl exports (x east, y north around it); routing ignores it",
+    )
+    altitude_m: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=10000)] = Field(
+        default=30.0, description="flight altitude of the exported missions, metres above the base"
+    )
+
+    @field_validator("origin")
+    @classmethod
+    def _origin_for_xy_only(cls, origin: Origin | None, info: ValidationInfo) -> Origin | None:
+        if origin is not None and isinstance(info.data.get("base"), LatLonPoint):
+            raise ValueError("origin is only for x/y requests: a lat/lon request is already geographic")
+        return origin
 
 
 class TripOut(BaseModel):
