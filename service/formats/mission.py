@@ -1,0 +1,100 @@
+"""What every export shares: node positions in WGS84, trips with their legs, the mission clock."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from service.api.convert import ParsedRequest
+from service.core.geo import local_m_to_wgs84
+
+
+class FormatError(ValueError):
+    """A response cannot be rendered in the asked format; `field` names the request field at fault."""
+
+    def __init__(self, message: str, field: str | None = None):
+        super().__init__(message)
+        self.field = field
+
+
+@dataclass(frozen=True)
+class TripView:
+    """One trip of a response body: its points, legs (base -> ... -> base) and mission-clock times."""
+
+    index: int
+    points: list[int]
+    legs: list[dict[str, Any]]
+    summary: dict[str, Any]  # the body's trips[index]
+    depart_s: float  # mission clock at take-off from the base
+    arrive_s: list[float]  # mission clock on arrival at each point, then at the base
+    hover_counted: bool  # whether the hover after this trip is part of mission_time_s
+
+
+def node_lat_lon(parsed: ParsedRequest, fmt: str) -> np.ndarray:
+    """(n+1, 2) WGS84 (lat, lon) degrees of the base (row 0) and the task points.
+
+    Lat/lon requests give them back exactly; x/y requests are placed on the tangent plane
+    of `origin` (the base's lat/lon), x east and y north of the base, the inverse of the
+    projection lat/lon requests are routed with.
+    """
+    if parsed.geographic and parsed.lat_lon_deg is not None:
+        return np.asarray(parsed.lat_lon_deg, dtype=np.float64)
+    if parsed.origin_deg is None:
+        raise FormatError(
+            f"the {fmt} export needs geographic positions: an x/y request must give `origin`, the base "
+            'station\'s WGS84 position, e.g. "origin": {"lat": 48.137, "lon": 11.575} '
+            "(x east, y north of it in metres)",
+            "origin",
+        )
+    lat0, lon0 = parsed.origin_deg
+    rel = parsed.instance.coords_m - parsed.instance.coords_m[0]
+    out = local_m_to_wgs84(rel[:, 0], rel[:, 1], lat0, lon0)
+    out[0] = (lat0, lon0)
+    return out
+
+
+def trip_views(body: dict[str, Any]) -> list[TripView]:
+    """Split the body's legs by trip and run the mission clock (hover before each later departure)."""
+    legs = body["legs"]
+    trips = body["trips"]
+    views: list[TripView] = []
+    clock = 0.0
+    cursor = 0
+    for k, trip in enumerate(trips):
+        points = [int(p) for p in trip["points"]]
+        trip_legs = legs[cursor : cursor + len(points) + 1]
+        cursor += len(points) + 1
+        expected = list(zip([0, *points], [*points, 0]))
+        if [(leg["from"], leg["to"]) for leg in trip_legs] != expected:
+            raise FormatError(f"the response body's legs do not follow trip {k}", "legs")
+        depart = clock
+        arrivals = []
+        for leg in trip_legs:
+            clock += float(leg["flight_s"])
+            arrivals.append(clock)
+        last = k == len(trips) - 1
+        views.append(TripView(k, points, trip_legs, trip, depart, arrivals, hover_counted=not last))
+        if not last:
+            clock += float(trip["hover_charge_s"])
+    if cursor != len(legs):
+        raise FormatError("the response body has legs outside its trips", "legs")
+    return views
+
+
+def mission_totals(body: dict[str, Any], parsed: ParsedRequest) -> dict[str, Any]:
+    """The mission-level figures every export carries."""
+    return {
+        "mission_time_s": body["mission_time_s"],
+        "flight_time_s": body["flight_time_s"],
+        "hover_charge_time_s": body["hover_charge_time_s"],
+        "final_recharge_s": body["final_recharge_s"],
+        "recharge_after_last_trip": bool(parsed.instance.recharge_after_last_trip),
+        "distance_m": body["distance_m"],
+        "n_trips": len(body["trips"]),
+        "n_points": parsed.instance.n_points,
+        "speed_mps": float(parsed.instance.speed_mps),
+        "altitude_m": float(parsed.altitude_m),
+        "hover_height_m": float(parsed.instance.charger.hover_height_m),
+    }

@@ -1,0 +1,143 @@
+"""The route as a flyable mission: QGroundControl `.plan` JSON and the `QGC WPL 110` text format.
+
+Mission items (MAVLink MAV_CMD numbers), altitudes relative to the base (MAV_FRAME_GLOBAL_RELATIVE_ALT):
+  NAV_TAKEOFF (22) over the base to `altitude_m`;
+  DO_CHANGE_SPEED (178) to the planned ground speed (every figure assumes it);
+  per trip: NAV_WAYPOINT (16) per task point, in visiting order, at `altitude_m`; then, between
+  trips, NAV_WAYPOINT (16) back over the base and NAV_LOITER_TIME (19) over the base at the charger's
+  hover height (`charger.hover_height_m`) for the trip's `hover_charge_s` (param 1, seconds);
+  after the last trip NAV_RETURN_TO_LAUNCH (20), or, when the request sets
+  `recharge_after_last_trip`, the base waypoint, the final hover charge and NAV_LAND (21) on the base.
+The loiter time is exact; ArduPilot stores it in whole seconds (it truncates the fraction).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from service.api.convert import ParsedRequest
+from service.formats.mission import node_lat_lon, trip_views
+
+MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_LOITER_TIME = 19
+MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
+MAV_CMD_NAV_LAND = 21
+MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_DO_CHANGE_SPEED = 178
+MAV_FRAME_GLOBAL = 0
+MAV_FRAME_MISSION = 2
+MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
+MAV_AUTOPILOT_GENERIC = 0
+MAV_TYPE_QUADROTOR = 2
+QGC_ALTITUDE_MODE_RELATIVE = 1
+
+POSITIONAL = {
+    MAV_CMD_NAV_WAYPOINT,
+    MAV_CMD_NAV_LOITER_TIME,
+    MAV_CMD_NAV_LAND,
+    MAV_CMD_NAV_TAKEOFF,
+}
+YAW_PARAM = {MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF}  # param 4: yaw, NaN = keep
+
+
+@dataclass(frozen=True)
+class MissionItem:
+    command: int
+    frame: int
+    params: tuple[float, float, float, float]
+    lat: float = 0.0
+    lon: float = 0.0
+    alt: float = 0.0
+
+
+def mission_items(body: dict[str, Any], parsed: ParsedRequest, fmt: str) -> tuple[list[MissionItem], tuple]:
+    """The mission items (home excluded) and the home position (lat, lon)."""
+    lat_lon = node_lat_lon(parsed, fmt)
+    altitude = float(parsed.altitude_m)
+    hover_height = float(parsed.instance.charger.hover_height_m)
+    base_lat, base_lon = (float(v) for v in lat_lon[0])
+    rel = MAV_FRAME_GLOBAL_RELATIVE_ALT
+
+    def over(index: int, command: int = MAV_CMD_NAV_WAYPOINT, params=(0.0, 0.0, 0.0, 0.0), alt=altitude):
+        lat, lon = lat_lon[index]
+        return MissionItem(command, rel, tuple(float(p) for p in params), float(lat), float(lon), alt)
+
+    items = [
+        over(0, MAV_CMD_NAV_TAKEOFF),
+        MissionItem(
+            MAV_CMD_DO_CHANGE_SPEED, MAV_FRAME_MISSION, (1.0, float(parsed.instance.speed_mps), -1.0, 0.0)
+        ),
+    ]
+    views = trip_views(body)
+    for view in views:
+        items += [over(point) for point in view.points]
+        last = view.index == len(views) - 1
+        if last and not parsed.instance.recharge_after_last_trip:
+            items.append(MissionItem(MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_MISSION, (0.0, 0.0, 0.0, 0.0)))
+            continue
+        hover_s = float(view.summary["hover_charge_s"])
+        items.append(over(0))
+        items.append(over(0, MAV_CMD_NAV_LOITER_TIME, (hover_s, 0.0, 0.0, 0.0), alt=hover_height))
+        if last:
+            items.append(over(0, MAV_CMD_NAV_LAND, alt=0.0))
+    return items, (base_lat, base_lon)
+
+
+def to_plan(body: dict[str, Any], parsed: ParsedRequest) -> dict[str, Any]:
+    """A QGroundControl plan file (fileType Plan, version 1; mission version 2)."""
+    items, (home_lat, home_lon) = mission_items(body, parsed, "plan")
+    speed = float(parsed.instance.speed_mps)
+    plan_items = []
+    for seq, item in enumerate(items, start=1):
+        params: list[float | None] = [*item.params, item.lat, item.lon, item.alt]
+        if item.command in YAW_PARAM:
+            params[3] = None  # QGC writes NaN as null: keep the current heading
+        entry: dict[str, Any] = {
+            "autoContinue": True,
+            "command": item.command,
+            "doJumpId": seq,
+            "frame": item.frame,
+            "params": params,
+            "type": "SimpleItem",
+        }
+        if item.command in POSITIONAL:
+            entry.update(AMSLAltAboveTerrain=None, Altitude=item.alt, AltitudeMode=QGC_ALTITUDE_MODE_RELATIVE)
+        plan_items.append(entry)
+    return {
+        "fileType": "Plan",
+        "version": 1,
+        "groundStation": "uav-route",
+        "mission": {
+            "version": 2,
+            "firmwareType": MAV_AUTOPILOT_GENERIC,
+            "vehicleType": MAV_TYPE_QUADROTOR,
+            "cruiseSpeed": speed,
+            "hoverSpeed": speed,
+            "globalPlanAltitudeMode": QGC_ALTITUDE_MODE_RELATIVE,
+            "plannedHomePosition": [home_lat, home_lon, 0.0],
+            "items": plan_items,
+        },
+        "geoFence": {"version": 2, "circles": [], "polygons": []},
+        "rallyPoints": {"version": 2, "points": []},
+    }
+
+
+def _row(seq: int, current: int, frame: int, command: int, values) -> str:
+    p1, p2, p3, p4, lat, lon, alt = values
+    cells = [str(seq), str(current), str(frame), str(command)]
+    cells += [f"{v:.6f}" for v in (p1, p2, p3, p4)]
+    cells += [f"{lat:.8f}", f"{lon:.8f}", f"{alt:.6f}", "1"]
+    return "\t".join(cells)
+
+
+def to_wpl(body: dict[str, Any], parsed: ParsedRequest) -> str:
+    """`QGC WPL 110`: row 0 is home (the base), then the mission items, tab-separated."""
+    items, (home_lat, home_lon) = mission_items(body, parsed, "wpl")
+    rows = [
+        "QGC WPL 110",
+        _row(0, 1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0, home_lat, home_lon, 0)),
+    ]
+    for seq, item in enumerate(items, start=1):
+        rows.append(_row(seq, 0, item.frame, item.command, (*item.params, item.lat, item.lon, item.alt)))
+    return "\n".join(rows) + "\n"
