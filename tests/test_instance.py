@@ -1,0 +1,47 @@
+"""Instance validation: every failure names the field and the point indices."""
+
+import numpy as np
+import pytest
+
+from service.core import ChargerParams, Instance, InstanceError
+
+
+def test_no_points():
+    with pytest.raises(InstanceError) as err:
+        Instance.build([0, 0], np.zeros((0, 2)))
+    assert err.value.field == "points" and "at least one" in err.value.message
+
+
+def test_too_many_points():
+    with pytest.raises(InstanceError, match="exceed the limit of 5"):
+        Instance.build([0, 0], np.ones((6, 2)), max_points=5)
+
+
+def test_non_finite_points_are_named():
+    with pytest.raises(InstanceError) as err:
+        Instance.build([0, 0], [[1, 1], [np.nan, 0], [0, np.inf]])
+    assert err.value.point_indices == [2, 3]
+    assert "points[1]" in err.value.message
+
+
+def test_unreachable_points_are_named():
+    with pytest.raises(InstanceError) as err:
+        Instance.build([0, 0], [[100, 0], [15000, 0], [0, -12000]])
+    assert err.value.point_indices == [2, 3]
+    assert "out of range" in err.value.message and "20188.7" in err.value.message
+
+
+def test_charger_that_cannot_recharge():
+    with pytest.raises(InstanceError) as err:
+        Instance.build([0, 0], [[100, 0]], charger=ChargerParams(tx_power_dbw=10.0, tx_gain_dbi=0.0))
+    assert err.value.field == "charger" and "cannot recharge" in err.value.message
+
+
+def test_charger_activation_below_hover_height():
+    with pytest.raises(InstanceError, match="activation distance"):
+        Instance.build([0, 0], [[100, 0]], charger=ChargerParams(activation_power_dbw=80.0))
+
+
+def test_point_at_the_base_is_fine():
+    inst = Instance.build([5, 5], [[5, 5], [10, 5]])
+    assert inst.depot_distance_m.tolist() == [0.0, 0.0, 5.0]

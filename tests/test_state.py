@@ -1,0 +1,57 @@
+"""The decoder's feasibility mask (paper section IV-B) on hand-made instances."""
+
+import numpy as np
+
+from service.core import Instance, evaluate_route
+from service.core.state import DecodingState, routes_from_steps
+
+
+def _state(points, max_trip):
+    coords = np.vstack([[0.0, 0.0], points])
+    return DecodingState.initial(coords, max_trip)
+
+
+def test_start_masks_the_base_only():
+    state = _state([[1.0, 0.0], [0.0, 2.0]], max_trip=10.0)
+    assert state.mask().tolist() == [[False, True, True]]
+
+
+def test_range_masks_points_that_cannot_be_reached_and_returned_from():
+    # From (3,0) with 4 left: (3,1) costs 1 + 3.16 > 4, so only the base is allowed.
+    state = _state([[3.0, 0.0], [3.0, 1.0]], max_trip=10.0).update([1])
+    assert np.isclose(state.remaining[0], 7.0)
+    assert state.mask().tolist() == [[True, False, True]]
+    tight = _state([[3.0, 0.0], [3.0, 1.0]], max_trip=7.1).update([1])
+    assert tight.mask().tolist() == [[True, False, False]]
+
+
+def test_visited_and_finished():
+    state = _state([[1.0, 0.0]], max_trip=10.0).update([1])
+    assert state.mask().tolist() == [[True, False]]
+    done = state.update([0])
+    assert done.finished.tolist() == [True]
+    assert done.mask().tolist() == [[True, False]]  # a finished rollout stays at the base
+    assert np.isclose(done.remaining[0], 10.0) and np.isclose(done.length[0], 2.0)
+
+
+def test_shared_coords_and_take():
+    coords = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    state = DecodingState.initial(coords, 10.0, batch_size=3).update([1, 2, 1])
+    assert state.mask()[:, 1:].tolist() == [[False, True], [True, False], [False, True]]
+    picked = state.take([1, 1])
+    assert picked.current.tolist() == [2, 2] and picked.coords.shape[0] == 1
+
+
+def test_random_masked_rollouts_are_feasible_routes():
+    rng = np.random.default_rng(7)
+    inst = Instance.build([0, 0], rng.uniform(-6000, 6000, (25, 2)))
+    state = DecodingState.initial(inst.coords_m, inst.max_trip_distance_m, batch_size=16)
+    steps = []
+    while not state.finished.all():
+        mask = state.mask()
+        choice = np.array([rng.choice(np.flatnonzero(m)) for m in mask])
+        steps.append(choice)
+        state = state.update(choice)
+    for route, length in zip(routes_from_steps(np.stack(steps, axis=1)), state.length):
+        ev = evaluate_route(inst, route)
+        assert np.isclose(ev.distance_m, length)

@@ -1,0 +1,113 @@
+"""Trainer smoke tests: a few steps, resume, ONNX export parity, DDP with two CPU processes."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+ort = pytest.importorskip("onnxruntime")
+
+from model_export.export import export_policy, load_policy  # noqa: E402
+from model_export.model import AttentionPolicy, PolicyConfig  # noqa: E402
+from model_export.train import Phase, TrainConfig, Trainer  # noqa: E402
+
+SMALL = PolicyConfig(embed_dim=32, n_heads=4, n_layers=1, ff_dim=64)
+
+
+def _tiny_config(run_dir: Path, **kw) -> TrainConfig:
+    return TrainConfig(
+        run_dir=str(run_dir),
+        phases=[Phase(6, 10, 10.0)],
+        rollout_budget=40,
+        steps_per_epoch=2,
+        max_steps=4,
+        val_per_cell=1,
+        val_sizes=(8,),
+        policy=SMALL,
+        **kw,
+    )
+
+
+@pytest.mark.parametrize("baseline", ["pomo", "rollout"])
+def test_a_few_steps_write_log_checkpoints_and_resume(tmp_path, baseline):
+    cfg = _tiny_config(tmp_path / "run", baseline=baseline)
+    Trainer(cfg).run()
+    run = tmp_path / "run"
+    assert (run / "last.pt").exists() and (run / "best.pt").exists() and (run / "curve.png").exists()
+    rows = (run / "log.csv").read_text().splitlines()
+    assert len(rows) == 3 and "greedy_gap_cw_pct" in rows[0]
+    cfg.max_steps = 6
+    resumed = Trainer(cfg, resume=str(run / "last.pt"))
+    assert resumed.step == 4
+    resumed.run()
+    assert resumed.step == 6
+
+
+def test_onnx_matches_torch_log_probs(tmp_path):
+    torch.manual_seed(0)
+    policy = AttentionPolicy().eval()
+    export_policy(policy, tmp_path)
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert set(manifest["files"]) == {"encoder.onnx", "decoder.onnx", "policy.pt"}
+    enc = ort.InferenceSession(str(tmp_path / "encoder.onnx"), providers=["CPUExecutionProvider"])
+    dec = ort.InferenceSession(str(tmp_path / "decoder.onnx"), providers=["CPUExecutionProvider"])
+    rng = np.random.default_rng(0)
+    for n in (20, 100, 200):
+        coords = rng.uniform(-1, 1, (2, n + 1, 2)).astype(np.float32)
+        coords[:, 0] = 0.0
+        range_norm = np.array([3.0, 8.0], np.float32)
+        cache = enc.run(None, {"coords": coords, "range_norm": range_norm})
+        last = rng.integers(0, n + 1, (2, 4))
+        remaining = rng.uniform(0.5, 3.0, (2, 4)).astype(np.float32)
+        mask = rng.uniform(size=(2, 4, n + 1)) < 0.6
+        mask[..., 0] = True
+        feed = dict(zip(manifest["decoder"]["inputs"][:5], cache))
+        feed.update(range_norm=range_norm, last_node=last, remaining_range=remaining, mask=mask)
+        onnx_lp = dec.run(None, feed)[0]
+        with torch.no_grad():
+            t_cache = policy.encoder(torch.tensor(coords), torch.tensor(range_norm))
+            torch_lp = policy.decoder(
+                *t_cache,
+                torch.tensor(range_norm),
+                torch.tensor(last),
+                torch.tensor(remaining),
+                torch.tensor(mask),
+            ).numpy()
+        finite = np.isfinite(torch_lp)
+        assert (np.isfinite(onnx_lp) == finite).all()
+        np.testing.assert_allclose(onnx_lp[finite], torch_lp[finite], atol=1e-4)
+    reloaded, _ = load_policy(tmp_path / "policy.pt")
+    assert all(
+        torch.equal(a, b) for a, b in zip(reloaded.state_dict().values(), policy.state_dict().values())
+    )
+
+
+def test_ddp_two_cpu_processes(tmp_path):
+    cfg = _tiny_config(tmp_path / "ddp")
+    (tmp_path / "cfg.json").write_text(json.dumps(cfg.to_dict()))
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--nproc_per_node=2",
+            "--master_port=29571",
+            "-m",
+            "model_export.train",
+            "--config",
+            str(tmp_path / "cfg.json"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+        cwd=Path(__file__).resolve().parents[1],
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert (tmp_path / "ddp" / "last.pt").exists()
