@@ -62,12 +62,24 @@ def cmd_solve(args: argparse.Namespace) -> int:
     try:
         payload = _read_request(args.request)
         body = solve_request(payload, args.solver, args.time_limit_ms)
+        content = render_output(args.format, payload, body)
     except (OSError, json.JSONDecodeError, ValidationError, InstanceError, ValueError) as err:
         print(_format_error(err).replace("\n", " "), file=sys.stderr)
         return 2
-    json.dump(body, sys.stdout)
-    sys.stdout.write("\n")
+    sys.stdout.write(content if content.endswith("\n") else content + "\n")
     return 0
+
+
+def render_output(fmt: str, payload: dict[str, Any], body: dict[str, Any]) -> str:
+    """The response body as text in `fmt` (service.formats: json, geojson, plan, wpl)."""
+    if fmt == "json":
+        return json.dumps(body)
+    from service.api.convert import request_to_instance
+    from service.api.schemas import RouteRequest
+    from service.formats import render
+
+    content, _ = render(fmt, body, request_to_instance(RouteRequest.model_validate(payload)))
+    return content if isinstance(content, str) else json.dumps(content, indent=2)
 
 
 def serve_settings(args: argparse.Namespace):
@@ -127,6 +139,12 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("request")
     p_solve.add_argument("--solver", default="cw", choices=["cw", "ortools", "pyvrp"])
     p_solve.add_argument("--time-limit-ms", type=float, default=None)
+    p_solve.add_argument(
+        "--format",
+        default="json",
+        choices=["json", "geojson", "plan", "wpl"],
+        help="output: the JSON response (default), GeoJSON, QGroundControl .plan or QGC WPL 110 waypoints",
+    )
     p_solve.set_defaults(func=cmd_solve)
     p_serve = sub.add_parser("serve", help="run the HTTP service (settings: UAV_ROUTE_* variables)")
     p_serve.add_argument("--host", default=None, help="bind address (default 127.0.0.1)")
