@@ -57,6 +57,7 @@ def export_policy(
     version: str = "0",
     training: dict | None = None,
     validation: dict | None = None,
+    trained_on: dict | None = None,
 ) -> dict:
     """Write the ONNX pair, the torch weights and the manifest; returns the manifest."""
     out = Path(out_dir)
@@ -123,6 +124,7 @@ def export_policy(
         "encoder": {"file": "encoder.onnx", "inputs": ENCODER_INPUTS, "outputs": ENCODER_OUTPUTS},
         "decoder": {"file": "decoder.onnx", "inputs": DECODER_INPUTS, "outputs": DECODER_OUTPUTS},
         "normalisation": NORMALISATION,
+        "trained_on": trained_on or {},
         "training": training or {},
         "validation": validation or {},
         "files": {f: {"sha256": sha256_file(out / f), "bytes": (out / f).stat().st_size} for f in files},
@@ -139,6 +141,21 @@ def load_policy(checkpoint: str | Path) -> tuple[AttentionPolicy, dict]:
     policy = AttentionPolicy(cfg)
     policy.load_state_dict(state["policy"])
     return policy, state
+
+
+def trained_on_ranges(config: dict | None) -> dict:
+    """Problem sizes and normalised ranges the training distribution covered (model_export/data.py)."""
+    if not config or not config.get("phases"):
+        return {}
+    n_min = min(p["n_min"] for p in config["phases"])
+    n_max = max(p["n_max"] for p in config["phases"])
+    # data.sample_instances draws r log-uniformly in [2, max(3, 0.7124 sqrt(n A) + 1)], A <= 4.
+    return {
+        "n_min": n_min,
+        "n_max": n_max,
+        "range_norm_min": 2.0,
+        "range_norm_max": round(max(3.0, 0.7124 * (n_max * 4.0) ** 0.5 + 1.0), 2),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -167,7 +184,13 @@ def main(argv: list[str] | None = None) -> int:
         "train_time_s": state.get("elapsed_s"),
     }
     manifest = export_policy(
-        policy, args.out, args.name, args.version, training, history[-1] if history else {}
+        policy,
+        args.out,
+        args.name,
+        args.version,
+        training,
+        history[-1] if history else {},
+        trained_on_ranges(state.get("config")),
     )
     print(json.dumps({k: manifest[k] for k in ("name", "version", "files")}, indent=2))
     return 0
