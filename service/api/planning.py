@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -54,6 +55,14 @@ class PlannerState:
     model: dict[str, Any]
 
 
+def resolve_model_dir(model_dir: Path) -> Path:
+    """The directory holding manifest.json: model_dir itself, or its only exported subdirectory."""
+    if (model_dir / "manifest.json").is_file() or not model_dir.is_dir():
+        return model_dir
+    exports = sorted(p.parent for p in model_dir.glob("*/manifest.json"))
+    return exports[0] if len(exports) == 1 else model_dir
+
+
 def load_planner(settings: Settings) -> PlannerState:
     """Load and warm up the planner once; raises PlannerUnavailableError unless degraded_ok."""
     reason: str | None = None
@@ -63,10 +72,12 @@ def load_planner(settings: Settings) -> PlannerState:
         reason = f"the inference engine is not available ({err})"
     else:
         try:
-            planner = RoutePlanner.load(settings.model_dir, settings.threads)
+            model_dir = resolve_model_dir(settings.model_dir)
+            planner = RoutePlanner.load(model_dir, settings.threads)
             planner.warm_up()
         except Exception as err:  # a missing or corrupt model: any error is a reason not to serve it
             reason = f"the model in {settings.model_dir} could not be loaded: {type(err).__name__}: {err}"
+            reason = reason[:500]
         else:
             model = dict(getattr(planner, "model_info", None) or getattr(planner, "model", None) or {})
             fallback = ClassicalPlanner()

@@ -11,6 +11,7 @@ from functools import partial
 from typing import Annotated, Any, Literal
 
 import anyio.to_thread
+import numpy as np
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi.responses import JSONResponse, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
@@ -147,6 +148,13 @@ def route_sync(
     raw: bytes, fmt: str, state: PlannerState, settings: Settings, metrics: Metrics, started: float
 ) -> RouteOutcome:
     """Everything CPU-bound for one request, run in one worker thread: parse, plan, check, render."""
+    with np.errstate(all="ignore"):  # extreme parameters are refused below, not warned about
+        return _route(raw, fmt, state, settings, metrics, started)
+
+
+def _route(
+    raw: bytes, fmt: str, state: PlannerState, settings: Settings, metrics: Metrics, started: float
+) -> RouteOutcome:
     try:
         request = RouteRequest.model_validate_json(raw)
     except ValidationError as err:

@@ -1,0 +1,619 @@
+openapi: 3.1.0
+info:
+  title: uav-route
+  description: |
+    Online routing for battery-powered rotary-wing UAVs that recharge wirelessly at their base.
+    POST a base, task points, UAV and charger to `/route`; get a feasible route with per-leg
+    state of charge and hover-charging times (docs/API.md, docs/PROBLEM.md).
+    Index convention: 0 is the base station, i is `points[i-1]`.
+    Every refusal is a JSON `ErrorBody` naming the field and the point indices.
+  version: 0.1.0
+paths:
+  /route:
+    post:
+      summary: Plan a feasible route for one UAV
+      operationId: post_route_route_post
+      security:
+      - HTTPBearer: []
+      parameters:
+      - name: format
+        in: query
+        required: false
+        schema:
+          enum:
+          - json
+          - geojson
+          - plan
+          - wpl
+          type: string
+          description: json (default), geojson, plan (QGroundControl) or wpl (QGC waypoint list)
+          default: json
+          title: Format
+        description: json (default), geojson, plan (QGroundControl) or wpl (QGC waypoint list)
+      responses:
+        '200':
+          description: A feasible route; `format` picks the representation
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/RouteResponse'
+            application/geo+json:
+              schema:
+                type: object
+            text/plain:
+              schema:
+                type: string
+        '400':
+          description: Malformed JSON, or an output format this build cannot render
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '401':
+          description: API key missing or wrong (only when the server has one configured)
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '413':
+          description: Request body larger than the configured limit
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '415':
+          description: Content-Type is not JSON
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '422':
+          description: The request is invalid or cannot be routed; `field` and `point_indices` say where
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+        '503':
+          description: The service has not finished starting
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErrorBody'
+      requestBody:
+        required: true
+        description: 'One routing request (docs/API.md). Strict: no string/boolean coercion, no NaN/Infinity.'
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/RouteRequest'
+  /healthz:
+    get:
+      summary: 'Liveness: the process answers'
+      operationId: healthz_healthz_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                additionalProperties:
+                  type: string
+                type: object
+                title: Response Healthz Healthz Get
+  /readyz:
+    get:
+      summary: 'Readiness: the learned model is loaded and warmed up'
+      operationId: readyz_readyz_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema: {}
+        '503':
+          description: 'Not ready: starting, or serving the classical fallback only'
+  /metrics:
+    get:
+      summary: Prometheus metrics (text exposition format)
+      operationId: metrics_metrics_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            text/plain:
+              schema:
+                type: string
+components:
+  schemas:
+    ChargerSpec:
+      additionalProperties: false
+      description: Wireless charger at the base; defaults as PROBLEM.md section 3 fixes them.
+      properties:
+        tx_power_dbw:
+          default: 58.0
+          title: Tx Power Dbw
+          type: number
+        tx_gain_dbi:
+          default: 58.0
+          title: Tx Gain Dbi
+          type: number
+        rx_gain_dbi:
+          default: 0.0
+          title: Rx Gain Dbi
+          type: number
+        frequency_hz:
+          default: 915000000.0
+          title: Frequency Hz
+          type: number
+        rf_dc_efficiency:
+          default: 0.6
+          title: Rf Dc Efficiency
+          type: number
+        activation_power_dbw:
+          default: 17.0
+          title: Activation Power Dbw
+          type: number
+        hover_height_m:
+          default: 10.0
+          title: Hover Height M
+          type: number
+        max_charge_power_w:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Max Charge Power W
+      title: ChargerSpec
+      type: object
+    DecodingOut:
+      properties:
+        strategy:
+          type: string
+          title: Strategy
+        width:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Width
+        compute_ms:
+          type: number
+          title: Compute Ms
+        budget_ms:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Budget Ms
+        refined:
+          type: boolean
+          title: Refined
+          default: false
+        fallback:
+          type: boolean
+          title: Fallback
+          default: false
+        fallback_reason:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Fallback Reason
+      type: object
+      required:
+      - strategy
+      - compute_ms
+      title: DecodingOut
+    ErrorBody:
+      properties:
+        error:
+          type: string
+          title: Error
+        field:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Field
+        point_indices:
+          items:
+            type: integer
+          type: array
+          title: Point Indices
+        details:
+          anyOf:
+          - items:
+              additionalProperties: true
+              type: object
+            type: array
+          - type: 'null'
+          title: Details
+      type: object
+      required:
+      - error
+      title: ErrorBody
+    LatLonPoint:
+      additionalProperties: false
+      description: A WGS84 point in degrees.
+      properties:
+        lat:
+          maximum: 90.0
+          minimum: -90.0
+          title: Lat
+          type: number
+        lon:
+          maximum: 180.0
+          minimum: -180.0
+          title: Lon
+          type: number
+        id:
+          anyOf:
+          - maxLength: 200
+            type: string
+          - type: 'null'
+          default: null
+          title: Id
+      required:
+      - lat
+      - lon
+      title: LatLonPoint
+      type: object
+    LegOut:
+      properties:
+        from:
+          type: integer
+          title: From
+        to:
+          type: integer
+          title: To
+        distance_m:
+          type: number
+          title: Distance M
+        flight_s:
+          type: number
+          title: Flight S
+        soc_depart:
+          type: number
+          title: Soc Depart
+        soc_arrive:
+          type: number
+          title: Soc Arrive
+        harvested_j:
+          type: number
+          title: Harvested J
+      type: object
+      required:
+      - from
+      - to
+      - distance_m
+      - flight_s
+      - soc_depart
+      - soc_arrive
+      - harvested_j
+      title: LegOut
+    ModelOut:
+      properties:
+        name:
+          type: string
+          title: Name
+        version:
+          type: string
+          title: Version
+        sha256:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Sha256
+      type: object
+      required:
+      - name
+      - version
+      title: ModelOut
+    Origin:
+      additionalProperties: false
+      description: WGS84 position of the base station of an x/y request (geographic exports only).
+      properties:
+        lat:
+          maximum: 90.0
+          minimum: -90.0
+          title: Lat
+          type: number
+        lon:
+          maximum: 180.0
+          minimum: -180.0
+          title: Lon
+          type: number
+      required:
+      - lat
+      - lon
+      title: Origin
+      type: object
+    RouteRequest:
+      additionalProperties: false
+      properties:
+        base:
+          anyOf:
+          - $ref: '#/components/schemas/XYPoint'
+          - $ref: '#/components/schemas/LatLonPoint'
+          title: Base
+        points:
+          items:
+            anyOf:
+            - $ref: '#/components/schemas/XYPoint'
+            - $ref: '#/components/schemas/LatLonPoint'
+          minItems: 1
+          title: Points
+          type: array
+        uav:
+          $ref: '#/components/schemas/UavSpec'
+        charger:
+          $ref: '#/components/schemas/ChargerSpec'
+        latency_budget_ms:
+          anyOf:
+          - exclusiveMinimum: 0
+            maximum: 60000
+            type: number
+          - type: 'null'
+          default: null
+          title: Latency Budget Ms
+        decoding:
+          default: auto
+          enum:
+          - auto
+          - greedy
+          - sample
+          - beam
+          - multistart
+          title: Decoding
+          type: string
+        samples:
+          anyOf:
+          - maximum: 10000
+            minimum: 1
+            type: integer
+          - type: 'null'
+          default: null
+          title: Samples
+        beam_width:
+          anyOf:
+          - maximum: 5000
+            minimum: 1
+            type: integer
+          - type: 'null'
+          default: null
+          title: Beam Width
+        augment:
+          default: true
+          title: Augment
+          type: boolean
+        refine:
+          anyOf:
+          - type: boolean
+          - type: 'null'
+          default: null
+          title: Refine
+        recharge_after_last_trip:
+          default: false
+          title: Recharge After Last Trip
+          type: boolean
+        seed:
+          anyOf:
+          - maximum: 4294967295
+            minimum: 0
+            type: integer
+          - type: 'null'
+          default: null
+          title: Seed
+        include_geojson:
+          default: false
+          title: Include Geojson
+          type: boolean
+        origin:
+          anyOf:
+          - $ref: '#/components/schemas/Origin'
+          - type: 'null'
+          default: null
+          description: 'x/y requests only: the base station''s WGS84 {lat, lon}, needed for the geojson,
+            plan and wpl exports (x east, y north around it); routing ignores it'
+        altitude_m:
+          default: 30.0
+          description: flight altitude of the exported missions, metres above the base
+          exclusiveMinimum: 0
+          maximum: 10000
+          title: Altitude M
+          type: number
+      required:
+      - base
+      - points
+      title: RouteRequest
+      type: object
+    RouteResponse:
+      properties:
+        route:
+          items:
+            type: integer
+          type: array
+          title: Route
+        trips:
+          items:
+            $ref: '#/components/schemas/TripOut'
+          type: array
+          title: Trips
+        legs:
+          items:
+            $ref: '#/components/schemas/LegOut'
+          type: array
+          title: Legs
+        mission_time_s:
+          type: number
+          title: Mission Time S
+        flight_time_s:
+          type: number
+          title: Flight Time S
+        hover_charge_time_s:
+          type: number
+          title: Hover Charge Time S
+        final_recharge_s:
+          type: number
+          title: Final Recharge S
+        distance_m:
+          type: number
+          title: Distance M
+        max_trip_distance_m:
+          type: number
+          title: Max Trip Distance M
+        decoding:
+          $ref: '#/components/schemas/DecodingOut'
+        model:
+          $ref: '#/components/schemas/ModelOut'
+        point_ids:
+          anyOf:
+          - items:
+              anyOf:
+              - type: string
+              - type: 'null'
+            type: array
+          - type: 'null'
+          title: Point Ids
+        coordinates:
+          anyOf:
+          - items:
+              additionalProperties:
+                type: number
+              type: object
+            type: array
+          - type: 'null'
+          title: Coordinates
+        geojson:
+          anyOf:
+          - additionalProperties: true
+            type: object
+          - type: 'null'
+          title: Geojson
+      type: object
+      required:
+      - route
+      - trips
+      - legs
+      - mission_time_s
+      - flight_time_s
+      - hover_charge_time_s
+      - final_recharge_s
+      - distance_m
+      - max_trip_distance_m
+      - decoding
+      - model
+      title: RouteResponse
+    TripOut:
+      properties:
+        points:
+          items:
+            type: integer
+          type: array
+          title: Points
+        distance_m:
+          type: number
+          title: Distance M
+        flight_s:
+          type: number
+          title: Flight S
+        soc_at_return:
+          type: number
+          title: Soc At Return
+        hover_charge_s:
+          type: number
+          title: Hover Charge S
+      type: object
+      required:
+      - points
+      - distance_m
+      - flight_s
+      - soc_at_return
+      - hover_charge_s
+      title: TripOut
+    UavSpec:
+      additionalProperties: false
+      description: UAV parameters; every field defaults to PROBLEM.md section 2.
+      properties:
+        speed_mps:
+          default: 10.0
+          title: Speed Mps
+          type: number
+        battery_wh:
+          default: 43.8
+          title: Battery Wh
+          type: number
+        soc_min:
+          default: 0.2
+          title: Soc Min
+          type: number
+        mass_kg:
+          default: 1.0
+          title: Mass Kg
+          type: number
+        air_density:
+          default: 1.225
+          title: Air Density
+          type: number
+        rotor_radius_m:
+          default: 0.25
+          title: Rotor Radius M
+          type: number
+        rotor_solidity:
+          default: 0.0998
+          title: Rotor Solidity
+          type: number
+        profile_drag_coef:
+          default: 0.012
+          title: Profile Drag Coef
+          type: number
+        blade_angular_velocity:
+          default: 400.0
+          title: Blade Angular Velocity
+          type: number
+        induced_power_factor:
+          default: 0.05
+          title: Induced Power Factor
+          type: number
+        fuselage_flat_plate_m2:
+          default: 0.0079
+          title: Fuselage Flat Plate M2
+          type: number
+        flight_power_w:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Flight Power W
+        hover_power_w:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Hover Power W
+      title: UavSpec
+      type: object
+    XYPoint:
+      additionalProperties: false
+      description: 'A point in the local metric frame: x east, y north, metres.'
+      properties:
+        x:
+          title: X
+          type: number
+        y:
+          title: Y
+          type: number
+        id:
+          anyOf:
+          - maxLength: 200
+            type: string
+          - type: 'null'
+          default: null
+          title: Id
+      required:
+      - x
+      - y
+      title: XYPoint
+      type: object
+  securitySchemes:
+    HTTPBearer:
+      type: http
+      description: 'Only when the server is configured with UAV_ROUTE_API_KEY(_FILE): `Authorization:
+        Bearer <key>`.'
+      scheme: bearer
