@@ -18,7 +18,7 @@ groups:
         expr: sum(rate(uav_route_request_duration_seconds_count[5m]))
       - record: :uav_route_server_errors:ratio_rate5m
         expr: |
-          sum(rate(uav_route_request_duration_seconds_count{status=~"5.."}[5m]))
+          (sum(rate(uav_route_request_duration_seconds_count{status=~"5.."}[5m])) or vector(0))
             / clamp_min(sum(rate(uav_route_request_duration_seconds_count[5m])), 1e-9)
       - record: reason:uav_route_rejected_requests:rate5m
         expr: sum by (reason) (rate(uav_route_rejected_requests_total[5m]))
