@@ -156,7 +156,32 @@ def build_parser() -> argparse.ArgumentParser:
         "--degraded-ok", action="store_true", help="serve Clarke-Wright routes if the model cannot be loaded"
     )
     p_serve.set_defaults(func=cmd_serve)
+    add_bench_parser(sub)
     return parser
+
+
+def add_bench_parser(sub) -> None:
+    """`uav-route bench`: flags and suites live in benchmarks.cli (the `bench` install)."""
+    try:
+        from benchmarks.cli import __doc__ as bench_doc
+        from benchmarks.cli import add_arguments
+    except ImportError:
+        bench_doc, add_arguments = "the benchmarks package is not installed", None
+    p_bench = sub.add_parser(
+        "bench",
+        help="benchmark the policy against classical solvers on seeded instances",
+        description=bench_doc,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    if add_arguments is not None:
+        add_arguments(p_bench)
+    p_bench.set_defaults(func=cmd_bench)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from benchmarks.cli import run
+
+    return run(args)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,238 @@
+"""`uav-route bench` (also `python -m benchmarks`): the methods side by side on seeded instances.
+
+Suites set the defaults; every flag overrides its part:
+
+- `tables` (default): n = 20, 50, 100, 150, 200, all four sets, presets paper and
+  limited, every method, auto/OR-Tools/PyVRP at 10/50/200/1000 ms, OR-Tools and PyVRP
+  also at 10 s on the first instances of each cell;
+- `large` (issue 9): n = 500, 1000, uniform and clustered, greedy, auto and PyVRP at
+  100 and 300 ms, Clarke-Wright with and without our local search;
+- `quick`: n = 20 and 50, one instance per cell, budgets 10 and 50 ms, no 10 s runs.
+
+Writes raw.csv (one row per method and instance), summary.csv, results.md and one
+gap-against-latency PNG per size into --out (default benchmarks/results/<suite>).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import datetime
+import platform
+import shlex
+import subprocess
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+SUITES = {
+    "tables": {
+        "sizes": [20, 50, 100, 150, 200],
+        "sets": ["uniform-centre", "uniform-corner", "uniform-inside", "clustered"],
+        "presets": ["paper", "limited"],
+        "methods": ["greedy", "sample", "beam", "multistart", "auto", "cw", "cw+ls", "ortools", "pyvrp"],
+        "budgets": [10, 50, 200, 1000],
+        "long_budget_ms": 10000,
+        "instances": 3,
+        "instances_above_100": 2,
+        "long_instances": 1,
+    },
+    "large": {
+        "sizes": [500, 1000],
+        "sets": ["uniform-centre", "clustered"],
+        "presets": ["paper", "limited"],
+        "methods": ["greedy", "auto", "cw", "cw+ls", "pyvrp"],
+        "budgets": [100, 300],
+        "long_budget_ms": 0,
+        "instances": 3,
+        "instances_above_100": 3,
+        "long_instances": 0,
+    },
+    "quick": {
+        "sizes": [20, 50],
+        "sets": ["uniform-centre", "uniform-corner", "uniform-inside", "clustered"],
+        "presets": ["paper", "limited"],
+        "methods": ["greedy", "sample", "beam", "multistart", "auto", "cw", "cw+ls", "ortools", "pyvrp"],
+        "budgets": [10, 50],
+        "long_budget_ms": 0,
+        "instances": 1,
+        "instances_above_100": 1,
+        "long_instances": 0,
+    },
+}
+VERSIONED = ("numpy", "onnxruntime", "pyvrp", "ortools", "fastapi", "uvicorn", "matplotlib")
+
+
+def _csv_list(kind):
+    return lambda text: [kind(x) for x in text.split(",") if x.strip()]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--suite", default="tables", choices=sorted(SUITES), help="defaults (see above)")
+    parser.add_argument("--quick", action="store_true", help="same as --suite quick")
+    parser.add_argument("--sizes", type=_csv_list(int), default=None, help="e.g. 20,50,100")
+    parser.add_argument("--sets", type=_csv_list(str), default=None, help="e.g. uniform-centre,clustered")
+    parser.add_argument("--presets", type=_csv_list(str), default=None, help="paper,limited")
+    parser.add_argument(
+        "--methods",
+        type=_csv_list(str),
+        default=None,
+        help="families: greedy,sample,beam,multistart,auto,cw,cw+ls,ortools,pyvrp",
+    )
+    parser.add_argument("--budgets", type=_csv_list(float), default=None, help="ms, for auto/ortools/pyvrp")
+    parser.add_argument(
+        "--long-budget-ms", type=float, default=None, help="extra OR-Tools/PyVRP budget (0: none)"
+    )
+    parser.add_argument(
+        "--instances", type=int, default=None, help="instances per (preset, size, set), n <= 100"
+    )
+    parser.add_argument("--instances-above-100", type=int, default=None, help="the same for n > 100")
+    parser.add_argument(
+        "--long-instances", type=int, default=None, help="instances per cell of the long runs"
+    )
+    parser.add_argument("--samples", type=int, default=1280, help="sampling width (the paper's 1280)")
+    parser.add_argument("--beam-width", type=int, default=1000, help="beam width (the paper's 1000)")
+    parser.add_argument("--model-dir", default="checkpoints", help="exported policy directory")
+    parser.add_argument(
+        "--threads", type=int, default=1, help="inference threads (1: every method on one core)"
+    )
+    parser.add_argument("--out", default=None, help="output directory (default benchmarks/results/<suite>)")
+    parser.add_argument("--no-plots", action="store_true")
+
+
+def resolve(args: argparse.Namespace) -> dict:
+    suite = "quick" if args.quick else args.suite
+    config = dict(SUITES[suite], suite=suite)
+    for key in ("sizes", "sets", "presets", "methods", "budgets", "long_budget_ms", "instances"):
+        if getattr(args, key) is not None:
+            config[key] = getattr(args, key)
+    for key in ("instances_above_100", "long_instances"):
+        if getattr(args, key) is not None:
+            config[key] = getattr(args, key)
+        elif key == "instances_above_100" and args.instances is not None:
+            config[key] = min(config[key], args.instances)
+    config["out"] = Path(args.out or f"benchmarks/results/{suite}")
+    return config
+
+
+def machine_description() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in subprocess.run(["lscpu"], capture_output=True, text=True, timeout=5).stdout.splitlines():
+            if line.startswith("Model name:"):
+                cpu = line.split(":", 1)[1].strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    import os
+
+    return f"{cpu}, {os.cpu_count()} logical CPUs, Python {platform.python_version()}"
+
+
+def versions() -> str:
+    found = []
+    for name in VERSIONED:
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            found.append(f"{name} {metadata.version(name)}")
+    return ", ".join(found)
+
+
+def command_line(args: argparse.Namespace) -> list[str]:
+    if getattr(args, "argv", None) is not None:
+        return args.argv
+    return sys.argv[sys.argv.index("bench") + 1 :] if "bench" in sys.argv else sys.argv[1:]
+
+
+def run(args: argparse.Namespace) -> int:
+    from benchmarks.harness import BenchmarkFailure, default_log, run_methods, summarise
+    from benchmarks.instances import SIDE_M, instance_grid
+    from benchmarks.methods import Runner, build_methods
+    from benchmarks.report import write_outputs
+
+    config = resolve(args)
+    try:
+        methods = build_methods(
+            config["methods"], config["budgets"], config["long_budget_ms"], config["long_instances"]
+        )
+        instances = instance_grid(
+            config["sizes"],
+            config["sets"],
+            config["presets"],
+            lambda n: config["instances"] if n <= 100 else config["instances_above_100"],
+        )
+    except ValueError as err:
+        print(f"bench: {err}", file=sys.stderr)
+        return 2
+    runner = Runner(Path(args.model_dir), args.threads, samples=args.samples, beam_width=args.beam_width)
+    if any(m.is_policy for m in methods):
+        try:
+            runner.load_planner()
+        except Exception as err:  # no planner module or no loadable model: say so, drop the policy
+            print(
+                f"bench: the policy cannot be loaded ({type(err).__name__}: {err}); policy methods skipped",
+                file=sys.stderr,
+            )
+            methods = [m for m in methods if not m.is_policy]
+    order = [m.name for m in methods]
+    budget_s = sum((m.budget_ms or 0.0) / 1000 * sum(m.applies_to(b) for b in instances) for m in methods)
+    default_log(
+        f"bench {config['suite']}: {len(instances)} instances x {len(methods)} methods "
+        f"({', '.join(order)}); at least {budget_s:.0f} s of solver budgets"
+    )
+    runner.warm_up(methods)
+    started = time.perf_counter()
+    try:
+        rows = run_methods(instances, methods, runner, log=default_log)
+    except BenchmarkFailure as err:
+        print(f"bench: FAILED: {err}", file=sys.stderr)
+        return 1
+    elapsed = time.perf_counter() - started
+    summaries = summarise(rows, order)
+    model = runner.model_info
+    model_text = (
+        f"{model.get('name', '?')} version {model.get('version', '?')} (sha256 {str(model.get('sha256'))[:12]})"
+        if model
+        else "not run"
+    )
+    meta = "\n".join(
+        [
+            f"# Benchmark `{config['suite']}`",
+            "",
+            f"- command: `uav-route bench {' '.join(shlex.quote(a) for a in command_line(args))}`".rstrip(),
+            f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}, run time {elapsed:.0f} s",
+            f"- machine: {machine_description()}; inference threads {args.threads}",
+            f"- versions: {versions()}",
+            f"- policy: {model_text}",
+            f"- instances: {SIDE_M / 1000:g} km square; sets {', '.join(config['sets'])}; seeds fixed "
+            f"(benchmarks/instances.py); every route checked by evaluate_route",
+            f"- instances per (preset, size, set): {config['instances']} at n <= 100, "
+            f"{config['instances_above_100']} above; runs at {config['long_budget_ms']:g} ms on "
+            f"the first {config['long_instances']} of each cell"
+            if config["long_budget_ms"]
+            else f"- instances per (preset, size, set): {config['instances']} at n <= 100, "
+            f"{config['instances_above_100']} above",
+            f"- policy widths: sample {args.samples}, beam {args.beam_width}, multistart 8 augmentations; "
+            "fixed strategies without refinement",
+            "",
+        ]
+    )
+    text = write_outputs(config["out"], rows, summaries, order, meta)
+    if not args.no_plots:
+        from benchmarks.plot import plot_gap_vs_latency
+
+        for path in plot_gap_vs_latency(summaries, config["out"]):
+            default_log(f"wrote {path}")
+    print(text)
+    default_log(f"wrote {config['out']}/raw.csv, summary.csv, results.md")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = argparse.ArgumentParser(
+        prog="uav-route bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    args.argv = argv
+    return run(args)

@@ -1,0 +1,90 @@
+"""Mission-time gap against latency, one PNG per size (a panel per preset), Pareto front drawn."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+from benchmarks.harness import Summary
+
+COLOURS = {
+    "greedy": "#1f77b4",
+    "sample": "#2ca02c",
+    "beam": "#17becf",
+    "multistart": "#9467bd",
+    "auto": "#d62728",
+    "cw": "#7f7f7f",
+    "cw+ls": "#444444",
+    "ortools": "#ff7f0e",
+    "pyvrp": "#8c564b",
+}
+MARKERS = {"auto": "o", "ortools": "s", "pyvrp": "^"}
+
+
+def pareto_front(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The points no other point beats in both latency and gap, by increasing latency."""
+    front: list[tuple[float, float]] = []
+    for x, y in sorted(points):
+        if not front or y < front[-1][1]:
+            front.append((x, y))
+    return front
+
+
+def plot_gap_vs_latency(summaries: list[Summary], out_dir: Path, set_name: str = "all") -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    by_size: dict[int, dict[str, list[Summary]]] = defaultdict(lambda: defaultdict(list))
+    for s in summaries:
+        if s.set_name == set_name and s.solved:
+            by_size[s.n][s.preset].append(s)
+    paths = []
+    for n, per_preset in sorted(by_size.items()):
+        presets = sorted(per_preset, key=lambda p: (p != "paper", p))
+        fig, axes = plt.subplots(1, len(presets), figsize=(6.5 * len(presets), 4.8), squeeze=False)
+        for ax, preset in zip(axes[0], presets):
+            items = per_preset[preset]
+            families: dict[str, list[Summary]] = defaultdict(list)
+            for s in items:
+                families[s.family].append(s)
+            for family, members in families.items():
+                members.sort(key=lambda s: s.budget_ms or 0.0)
+                xs = [max(s.mean_wall_ms, 1e-2) for s in members]
+                ys = [s.mean_gap_pct for s in members]
+                ax.plot(
+                    xs,
+                    ys,
+                    marker=MARKERS.get(family, "D"),
+                    linestyle="-" if len(members) > 1 else "none",
+                    color=COLOURS.get(family, "black"),
+                    label=family,
+                )
+                for s, x, y in zip(members, xs, ys):
+                    label = s.method if s.budget_ms is None else f"{s.budget_ms:g}"
+                    if s.solved < s.instances:
+                        label += f" ({s.solved}/{s.instances})"
+                    ax.annotate(label, (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7)
+            front = pareto_front([(max(s.mean_wall_ms, 1e-2), s.mean_gap_pct) for s in items])
+            fx = [p[0] for p in front] + [ax.get_xlim()[1]]
+            fy = [p[1] for p in front] + [front[-1][1]]
+            ax.step(
+                fx, fy, where="post", color="black", alpha=0.35, linewidth=3, label="Pareto front", zorder=0
+            )
+            ax.set_xscale("log")
+            ax.xaxis.set_major_locator(LogLocator(base=10.0))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.set_xlabel("wall time per instance, mean (ms, log)")
+            ax.set_ylabel("mean gap to best known mission time (%)")
+            ax.set_title(f"n = {n}, preset {preset}")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=7, loc="upper right")
+        fig.tight_layout()
+        path = out_dir / f"gap_vs_latency_n{n}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths

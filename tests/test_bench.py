@@ -1,0 +1,122 @@
+"""The benchmark harness on a tiny setting: rows, gaps, feasibility, a hard failure, the CLI."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from benchmarks.cli import main as bench_main
+from benchmarks.harness import BenchmarkFailure, run_methods, summarise
+from benchmarks.instances import SETS, make_instance
+from benchmarks.methods import Method, Outcome, Runner, build_methods
+from benchmarks.plot import pareto_front
+from service.core.evaluate import evaluate_route
+
+
+def tiny_instances():
+    return [make_instance("uniform-centre", 10, 0), make_instance("clustered", 10, 0)]
+
+
+def test_instances_are_seeded_and_feasible_under_both_presets():
+    for set_name in SETS:
+        a = make_instance(set_name, 200, 3, "paper")
+        b = make_instance(set_name, 200, 3, "limited")
+        np.testing.assert_array_equal(a.instance.coords_m, b.instance.coords_m)
+        assert b.instance.charger.max_charge_power_w == 87.6
+        assert 2.0 <= a.range_norm <= 6.0
+    assert not np.array_equal(
+        make_instance("uniform-inside", 20, 0).instance.coords_m,
+        make_instance("uniform-inside", 20, 1).instance.coords_m,
+    )
+
+
+def test_methods_expand_over_budgets_and_long_runs():
+    methods = build_methods(["cw", "pyvrp", "auto"], [10, 50], long_budget_ms=10000, long_instances=1)
+    assert [m.name for m in methods] == [
+        "auto@10ms",
+        "auto@50ms",
+        "cw",
+        "pyvrp@10ms",
+        "pyvrp@50ms",
+        "pyvrp@10000ms",
+    ]
+    assert methods[-1].max_index == 1
+    with pytest.raises(ValueError, match="unknown method"):
+        build_methods(["lkh"], [10])
+
+
+def test_cw_and_pyvrp_rows_are_feasible_and_gaps_are_to_the_best():
+    methods = build_methods(["cw", "pyvrp"], [50])
+    rows = run_methods(tiny_instances(), methods, Runner())
+    assert [(r.set_name, r.method) for r in rows] == [
+        ("uniform-centre", "cw"),
+        ("uniform-centre", "pyvrp@50ms"),
+        ("clustered", "cw"),
+        ("clustered", "pyvrp@50ms"),
+    ]
+    by_key = {b.set_name: b for b in tiny_instances()}
+    for row in rows:
+        assert row.solved
+        again = evaluate_route(by_key[row.set_name].instance, row.route)
+        assert again.mission_time_s == pytest.approx(row.mission_time_s, rel=1e-12)
+        assert row.gap_pct >= 0.0
+    for set_name in by_key:
+        assert min(r.gap_pct for r in rows if r.set_name == set_name) == 0.0
+    summary = {(s.set_name, s.method): s for s in summarise(rows, [m.name for m in methods])}
+    assert summary[("all", "cw")].instances == 2 and summary[("all", "pyvrp@50ms")].solved == 2
+    assert summary[("all", "pyvrp@50ms")].mean_wall_ms < 1000.0
+
+
+class BrokenRunner(Runner):
+    def run(self, method, bench):
+        return Outcome([0, *range(1, bench.n), 0], 0.001)  # the last point is never visited
+
+
+def test_an_infeasible_route_stops_the_benchmark():
+    with pytest.raises(BenchmarkFailure, match="points never visited"):
+        run_methods(tiny_instances(), [Method("cw")], BrokenRunner())
+
+
+def test_a_timeout_counts_as_unsolved(monkeypatch):
+    from service.solvers.errors import SolverTimeout
+
+    def no_route(instance, time_limit_ms=None, seed=0):
+        raise SolverTimeout("ortools", time_limit_ms, instance.n_points)
+
+    monkeypatch.setattr("service.solvers.ortools_adapter.solve_ortools", no_route)
+    rows = run_methods(tiny_instances()[:1], [Method("cw"), Method("ortools", 10.0)], Runner())
+    assert [r.solved for r in rows] == [True, False]
+    assert summarise(rows)[1].solved == 0
+
+
+def test_pareto_front():
+    assert pareto_front([(1.0, 5.0), (2.0, 6.0), (3.0, 1.0), (0.5, 9.0)]) == [
+        (0.5, 9.0),
+        (1.0, 5.0),
+        (3.0, 1.0),
+    ]
+
+
+def test_cli_tiny_run_writes_tables_and_plots(tmp_path):
+    code = bench_main(
+        [
+            "--sizes", "10", "--sets", "uniform-centre,clustered", "--presets", "paper",
+            "--methods", "cw,pyvrp", "--budgets", "50", "--long-budget-ms", "0",
+            "--instances", "1", "--out", str(tmp_path),
+        ]
+    )  # fmt: skip
+    assert code == 0
+    with (tmp_path / "summary.csv").open() as handle:
+        pooled = [r for r in csv.DictReader(handle) if r["set_name"] == "all"]
+    assert [(r["n"], r["method"], r["solved"], r["instances"]) for r in pooled] == [
+        ("10", "cw", "2", "2"),
+        ("10", "pyvrp@50ms", "2", "2"),
+    ]
+    with (tmp_path / "raw.csv").open() as handle:
+        raw = list(csv.DictReader(handle))
+    assert len(raw) == 4 and all(r["solved"] == "True" for r in raw)
+    text = (tmp_path / "results.md").read_text()
+    assert "| cw |" in text and "| pyvrp@50ms |" in text
+    assert (tmp_path / "gap_vs_latency_n10.png").stat().st_size > 1000
