@@ -22,9 +22,7 @@ def exported_names() -> set[str]:
     for family in Metrics().registry.collect():
         names.add(family.name)
         names.update(sample.name for sample in family.samples)
-    return (
-        names | {f"{n}_bucket" for n in names} | {f"{n}_count" for n in names} | {f"{n}_sum" for n in names}
-    )
+    return names | {f"{n}{suffix}" for n in names for suffix in ("_bucket", "_count", "_sum", "_total")}
 
 
 def dashboard_exprs() -> list[str]:
