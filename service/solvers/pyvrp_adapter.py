@@ -1,0 +1,217 @@
+"""PyVRP (iterated local search, 0.14) on our instance: one vehicle type, n vehicles, max distance R.
+
+The problem data are built straight from numpy matrices (`ProblemData`, no `Model`
+edges) and the granular neighbourhood from our grid k-NN, so setting up n = 1000
+takes ~30 ms instead of ~250 ms. Distances are integer millimetres,
+legs rounded up and R down (`integer_metric`), and every returned route is checked
+again in real metres. The deadline is absolute and includes building the data, so
+a caller's budget is respected; only PyVRP's own construction (random solution plus
+one exhaustive local search, used when no initial routes are given) cannot be cut short.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pyvrp import (
+    Activity,
+    ActivityType,
+    Client,
+    Depot,
+    Location,
+    ProblemData,
+    RandomNumberGenerator,
+    Solution,
+    VehicleType,
+)
+from pyvrp.IteratedLocalSearch import (
+    IteratedLocalSearch,
+    IteratedLocalSearchCallbacks,
+    IteratedLocalSearchParams,
+)
+from pyvrp.PenaltyManager import PenaltyManager
+from pyvrp.search import LocalSearch, PerturbationManager
+from pyvrp.solve import SolveParams
+
+from service.core.evaluate import route_problems
+from service.core.instance import Instance
+from service.core.trips import ordered_route, route_to_trips, trips_to_route
+from service.solvers.errors import SolverTimeout
+from service.solvers.integer_metric import leg_matrix, range_units
+from service.solvers.neighbours import nearest_neighbours
+
+DEFAULT_TIME_LIMIT_MS = 1000.0
+NUM_NEIGHBOURS = 50  # PyVRP's default granular neighbourhood
+_INT_MAX = np.iinfo(np.int64).max
+
+
+def problem_data(instance: Instance, num_vehicles: int | None = None) -> ProblemData:
+    """PyVRP data: depot at location 0, client c at location c + 1, `num_vehicles` (default n) of range R."""
+    n = instance.n_points
+    distances = leg_matrix(instance)
+    locations = [Location(x, y) for x, y in instance.coords_m.tolist()]
+    vehicle = VehicleType(num_available=num_vehicles or n, max_distance=range_units(instance))
+    return ProblemData(
+        locations,
+        [Client(location=i) for i in range(1, n + 1)],
+        [Depot(location=0)],
+        [vehicle],
+        [distances],
+        [np.zeros_like(distances)],
+    )
+
+
+def solution_trips(solution: Solution) -> list[list[int]]:
+    """The non-empty routes of a PyVRP solution as our trips (PyVRP's client c is our point c + 1)."""
+    return [[a.idx + 1 for a in r if a.is_client()] for r in solution.routes() if r.num_clients()]
+
+
+def trips_solution(data: ProblemData, trips) -> Solution:
+    """Our trips as a PyVRP solution."""
+    return Solution(data, [[int(p) - 1 for p in t] for t in trips if len(t)])
+
+
+class _Deadline:
+    """Stops at an absolute perf_counter() deadline; records when the best first became feasible."""
+
+    def __init__(self, deadline: float, stop_at_first_feasible: bool = False):
+        self.deadline = deadline
+        self.stop_at_first_feasible = stop_at_first_feasible
+        self.first_feasible_at: float | None = None
+
+    def __call__(self, best_cost: int) -> bool:
+        now = time.perf_counter()
+        if self.first_feasible_at is None and best_cost < _INT_MAX:
+            self.first_feasible_at = now
+            if self.stop_at_first_feasible:
+                return True
+        return now >= self.deadline
+
+
+class _BestTrace(IteratedLocalSearchCallbacks):
+    """(seconds since start, distance in m) each time the best feasible solution improves."""
+
+    def __init__(self, start: float):
+        self.start = start
+        self.trace: list[tuple[float, float]] = []
+
+    def on_best(self, best: Solution) -> None:
+        if best.is_feasible():
+            self.trace.append((time.perf_counter() - self.start, best.distance() * 1e-3))
+
+
+class _DeadlineAwareSearch:
+    """PyVRP's local search, but the exhaustive pass the ILS runs on every new best (0.1 ms
+    per point or more) only when it is likely to end before the deadline; otherwise the new
+    best is kept as it is (a normal pass would perturb it, and the ILS would take that as best)."""
+
+    def __init__(self, ls: LocalSearch, deadline: float, n_points: int):
+        self.ls = ls
+        self.deadline = deadline
+        self.exhaustive_s = 2e-4 * n_points  # raised to the slowest pass seen
+
+    def __call__(self, solution: Solution, cost_evaluator, exhaustive: bool = False) -> Solution:
+        if exhaustive:
+            began = time.perf_counter()
+            if self.deadline - began < self.exhaustive_s:
+                return solution
+            found = self.ls(solution, cost_evaluator, exhaustive=True)
+            self.exhaustive_s = max(self.exhaustive_s, time.perf_counter() - began)
+            return found
+        return self.ls(solution, cost_evaluator, exhaustive=False)
+
+
+def granular_neighbours(instance: Instance, k: int = NUM_NEIGHBOURS) -> dict[Activity, list[Activity]]:
+    """Each client's k nearest clients, as PyVRP's compute_neighbours gives them for this
+    problem (no time windows: proximity is distance), but from the grid k-NN: ~10 ms
+    instead of ~170 ms at n = 1000."""
+    nearest = nearest_neighbours(instance.coords_m[1:], k)
+    acts = [Activity(ActivityType.CLIENT, c) for c in range(instance.n_points)]
+    return {acts[c]: [acts[j] for j in row] for c, row in enumerate(nearest.tolist())}
+
+
+@dataclass
+class PyvrpRun:
+    """A PyVRP run: the best trips (None when nothing feasible) and where the time went."""
+
+    trips: list[list[int]] | None
+    build_s: float
+    total_s: float
+    first_feasible_s: float | None
+    iterations: int
+    improvements: list[tuple[float, float]] = field(default_factory=list)
+
+
+def run_pyvrp(
+    instance: Instance,
+    deadline: float,
+    seed: int = 0,
+    initial_routes=None,
+    stop_at_first_feasible: bool = False,
+    start: float | None = None,
+    num_neighbours: int = NUM_NEIGHBOURS,
+) -> PyvrpRun:
+    """Run PyVRP's iterated local search until `deadline` (a time.perf_counter() value).
+
+    As `pyvrp.solve`, but with our neighbour lists and a deadline-aware search. Without
+    `initial_routes` PyVRP builds its own start (random + one exhaustive local search),
+    which cannot be interrupted. All reported times are from `start` (default now).
+    """
+    start = time.perf_counter() if start is None else start
+    trips = [list(t) for t in initial_routes or [] if len(t)]
+    data = problem_data(instance)
+    rng = RandomNumberGenerator(seed=seed)
+    params = SolveParams()
+    ls = LocalSearch(data, rng, granular_neighbours(instance, num_neighbours), PerturbationManager())
+    for op in params.operators:
+        if op.supports(data):
+            ls.add_operator(op(data))
+    pm = PenaltyManager(params.penalty.midpoint_penalties(data), params.penalty)
+    build_s = time.perf_counter() - start
+    if trips:
+        initial = trips_solution(data, trips)
+    else:
+        initial = ls(Solution.make_random(data, rng), pm.max_cost_evaluator(), exhaustive=True)
+    stop = _Deadline(deadline, stop_at_first_feasible)
+    callbacks = _BestTrace(start)
+    ils_params = IteratedLocalSearchParams(callbacks=callbacks)
+    search = _DeadlineAwareSearch(ls, deadline, instance.n_points)
+    result = IteratedLocalSearch(data, pm, search, initial, ils_params).run(stop, collect_stats=False)
+    best = result.best
+    found = solution_trips(best) if best.num_clients() == instance.n_points else None
+    if found is not None and route_problems(instance, trips_to_route(found)):
+        found = None
+    total_s = time.perf_counter() - start
+    first = None if stop.first_feasible_at is None else stop.first_feasible_at - start
+    if found is not None and first is None:  # feasible in metres although not in PyVRP's integers
+        first = total_s
+    return PyvrpRun(found, build_s, total_s, first, result.num_iterations, callbacks.trace)
+
+
+def solve_pyvrp(
+    instance: Instance, time_limit_ms: float | None = None, seed: int = 0, initial_routes=None
+) -> list[int]:
+    """Best route PyVRP finds in the time limit (default 1 s), ordered for mission time.
+
+    `initial_routes` (a list of trips, or a route with 0s) warm-starts the search.
+    Raises SolverTimeout when no feasible route was found in time.
+    """
+    start = time.perf_counter()
+    limit_ms = DEFAULT_TIME_LIMIT_MS if time_limit_ms is None else float(time_limit_ms)
+    if initial_routes is not None and len(initial_routes) and not isinstance(initial_routes[0], list):
+        initial_routes = route_to_trips(initial_routes)
+    run = run_pyvrp(instance, start + limit_ms / 1000.0, seed, initial_routes, start=start)
+    if run.trips is None:
+        raise SolverTimeout("pyvrp", limit_ms, instance.n_points)
+    return ordered_route(instance, trips_to_route(run.trips))
+
+
+def pyvrp_first_answer(instance: Instance, seed: int = 0, max_s: float = 60.0) -> tuple[list[int], float]:
+    """PyVRP's first feasible route from its own construction, and the seconds it took (build included)."""
+    start = time.perf_counter()
+    run = run_pyvrp(instance, start + max_s, seed, stop_at_first_feasible=True, start=start)
+    if run.trips is None or run.first_feasible_s is None:
+        raise SolverTimeout("pyvrp", max_s * 1000.0, instance.n_points)
+    return ordered_route(instance, trips_to_route(run.trips)), run.first_feasible_s
