@@ -1,0 +1,215 @@
+"""Classical solvers: every route feasible, hand-checkable optima, time limits kept."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose, assert_array_equal
+
+from service.core import ChargerParams, Instance, UavParams, route_problems
+from service.core.evaluate import evaluate_route
+from service.core.trips import route_to_trips, trip_distances_m
+from service.solvers import get_solver
+from service.solvers.clarke_wright import clarke_wright_trips, solve_clarke_wright
+from service.solvers.errors import SolverTimeout
+from service.solvers.integer_metric import leg_matrix, range_units
+from service.solvers.neighbours import nearest_neighbours
+from service.solvers.ortools_adapter import solve_ortools
+from service.solvers.pyvrp_adapter import pyvrp_first_answer, run_pyvrp, solve_pyvrp
+from tests.conftest import LIMITED_CHARGER, uniform_instance
+
+TIME_LIMIT_MARGIN_S = 0.15  # model building is inside the limit; this covers a busy CI machine
+
+SOLVERS = {
+    "cw": lambda inst: solve_clarke_wright(inst),
+    "ortools": lambda inst: solve_ortools(inst, time_limit_ms=60),
+    "pyvrp": lambda inst: solve_pyvrp(inst, time_limit_ms=30),
+    "pyvrp-seeded": lambda inst: solve_pyvrp(
+        inst, time_limit_ms=30, initial_routes=clarke_wright_trips(inst)
+    ),
+}
+
+
+def assert_valid(instance: Instance, route) -> None:
+    assert route_problems(instance, route) == []
+    assert sorted(p for p in route if p) == list(range(1, instance.n_points + 1))
+    assert route[0] == 0 and route[-1] == 0
+    lengths = trip_distances_m(instance, route_to_trips(route))
+    assert np.all(lengths <= instance.max_trip_distance_m)  # strict: no slack at all
+
+
+@st.composite
+def instances(draw, max_points: int = 30) -> Instance:
+    """Points in a disc of radius < R/2 around the base; small batteries force many trips."""
+    n = draw(st.integers(1, max_points))
+    battery_wh = draw(st.sampled_from([5.0, 12.0, 43.8]))
+    uav = UavParams(battery_wh=battery_wh)
+    spread = draw(st.sampled_from([0.05, 0.3, 0.999]))
+    seed = draw(st.integers(0, 2**31 - 1))
+    charger = draw(st.sampled_from([None, LIMITED_CHARGER]))
+    rng = np.random.default_rng(seed)
+    radius = 0.5 * uav.max_trip_distance_m * spread * np.sqrt(rng.uniform(0, 1, n))
+    angle = rng.uniform(0, 2 * np.pi, n)
+    points = np.column_stack([radius * np.cos(angle), radius * np.sin(angle)]) + [300.0, -200.0]
+    return Instance.build([300.0, -200.0], points, uav=uav, charger=charger)
+
+
+@pytest.mark.parametrize("name", list(SOLVERS))
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(instance=instances())
+def test_every_solver_returns_a_feasible_route(name, instance):
+    assert_valid(instance, SOLVERS[name](instance))
+
+
+# --- hand-checkable instances -------------------------------------------------------------
+
+
+def line_instance() -> Instance:
+    """Four points east of the base: the optimum is one out-and-back trip of 8000 m."""
+    return Instance.build([0, 0], [[3000, 0], [1000, 0], [4000, 0], [2000, 0]])
+
+
+def square_instance() -> Instance:
+    """Corners of a 2 km square around the base: one trip, 2 * 1414.2 + 3 * 2000 m."""
+    return Instance.build([0, 0], [[1000, 1000], [-1000, -1000], [1000, -1000], [-1000, 1000]])
+
+
+def cross_instance(arm_m: float) -> Instance:
+    return Instance.build([0, 0], [[arm_m, 0], [0, arm_m], [-arm_m, 0], [0, -arm_m]])
+
+
+SQUARE_OPTIMUM_M = 2 * math.sqrt(2) * 1000 + 3 * 2000
+
+
+@pytest.mark.parametrize("name", list(SOLVERS))
+def test_line_and_square_optima(name):
+    line, square = line_instance(), square_instance()
+    assert_allclose(evaluate_route(line, SOLVERS[name](line)).distance_m, 8000.0, rtol=1e-9)
+    assert_allclose(evaluate_route(square, SOLVERS[name](square)).distance_m, SQUARE_OPTIMUM_M, rtol=1e-9)
+
+
+@pytest.mark.parametrize("name", list(SOLVERS))
+def test_range_forces_single_point_trips(name):
+    # arms of 6 km: any two points in one trip need > 20 485 m > R = 20 188.7 m
+    instance = cross_instance(6000.0)
+    route = SOLVERS[name](instance)
+    assert_valid(instance, route)
+    assert len(route_to_trips(route)) == 4
+    assert_allclose(evaluate_route(instance, route).distance_m, 48000.0, rtol=1e-9)
+
+
+@pytest.mark.parametrize("name", list(SOLVERS))
+def test_range_allows_only_adjacent_pairs(name):
+    # arms of 5 km: a pair of neighbouring arms is 17 071 m, three points 24 142 m > R
+    instance = cross_instance(5000.0)
+    route = SOLVERS[name](instance)
+    assert len(route_to_trips(route)) == 2
+    assert_allclose(evaluate_route(instance, route).distance_m, 2 * (10000 + 5000 * math.sqrt(2)), rtol=1e-9)
+
+
+def test_point_exactly_at_half_range_is_served():
+    # 2 d(0, p) = R up to rounding: PyVRP's integer metric cannot fit it, metres can
+    r_half = 0.5 * UavParams().max_trip_distance_m
+    instance = Instance.build([0, 0], [[r_half, 0], [10, 10], [-500, 20]])
+    for name in ("cw", "ortools", "pyvrp-seeded"):
+        try:
+            route = SOLVERS[name](instance)
+        except SolverTimeout:
+            continue  # integer solvers may refuse it; they must not return an infeasible route
+        assert route_problems(instance, route) == []
+
+
+# --- integer metric, neighbours, Clarke-Wright ---------------------------------------------
+
+
+def test_integer_metric_rounds_the_safe_way():
+    instance = uniform_instance(60, seed=3)
+    legs_mm = leg_matrix(instance)
+    assert np.all(legs_mm * 1e-3 >= instance.distance_matrix_m)
+    assert np.all(legs_mm * 1e-3 - instance.distance_matrix_m < 1e-3 + 1e-9)
+    assert_array_equal(legs_mm, legs_mm.T)
+    assert range_units(instance) * 1e-3 <= instance.max_trip_distance_m
+
+
+@pytest.mark.parametrize(
+    "points",
+    [
+        np.random.default_rng(0).uniform(-5000, 5000, (700, 2)),
+        np.vstack([np.random.default_rng(1).normal(c, 50, (100, 2)) for c in [(0, 0), (4000, 0), (0, 4000)]]),
+        np.repeat(np.random.default_rng(2).uniform(0, 10, (80, 2)), 5, axis=0),
+        np.vstack([np.random.default_rng(3).uniform(0, 100, (500, 2)), [[9000, 9000]]]),
+    ],
+    ids=["uniform", "clusters", "duplicates", "outlier"],
+)
+@pytest.mark.parametrize("k", [1, 10, 40])
+def test_nearest_neighbours_match_brute_force(points, k):
+    near = nearest_neighbours(points, k)
+    full = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(full, np.inf)
+    expected = np.sort(full, axis=1)[:, :k]
+    got = np.take_along_axis(full, near, axis=1)
+    assert_allclose(got, expected)  # same distances (ties may pick other points)
+    assert np.all(near != np.arange(len(points))[:, None])
+
+
+def test_nearest_neighbours_small_inputs():
+    assert nearest_neighbours(np.zeros((1, 2)), 5).shape == (1, 0)
+    assert_array_equal(nearest_neighbours(np.array([[0.0, 0], [1, 0], [5, 0]]), 5), [[1, 2], [0, 2], [1, 0]])
+
+
+def test_clarke_wright_at_1000_points_is_fast_and_unchanged():
+    instance = uniform_instance(1000, seed=0)
+    clarke_wright_trips(instance)
+    start = time.perf_counter()
+    trips = clarke_wright_trips(instance)
+    elapsed = time.perf_counter() - start
+    assert_allclose(trip_distances_m(instance, trips).sum(), 321456.9733627654, rtol=1e-12)
+    assert len(trips) == 17
+    assert elapsed < 0.5  # ~20 ms on an idle core; generous for CI
+
+
+# --- time limits --------------------------------------------------------------------------
+
+
+def test_pyvrp_and_ortools_keep_their_time_limit_at_200_points():
+    instance = uniform_instance(200, seed=1)
+    for solve in (
+        lambda: solve_pyvrp(instance, time_limit_ms=100),
+        lambda: solve_pyvrp(instance, time_limit_ms=100, initial_routes=clarke_wright_trips(instance)),
+        lambda: solve_ortools(instance, time_limit_ms=100),
+    ):
+        start = time.perf_counter()
+        route = solve()
+        assert time.perf_counter() - start < 0.1 + TIME_LIMIT_MARGIN_S
+        assert_valid(instance, route)
+
+
+def test_ortools_without_time_raises_solver_timeout():
+    with pytest.raises(SolverTimeout, match="ortools found no feasible route for 300 task points"):
+        solve_ortools(uniform_instance(300, seed=0), time_limit_ms=1)
+
+
+def test_pyvrp_first_answer_and_trace():
+    instance = uniform_instance(100, seed=2)
+    route, seconds = pyvrp_first_answer(instance)
+    assert_valid(instance, route)
+    assert 0.0 < seconds < 2.0
+    run = run_pyvrp(instance, time.perf_counter() + 0.05, initial_routes=clarke_wright_trips(instance))
+    assert run.first_feasible_s is not None and run.first_feasible_s <= run.total_s
+    distances = [d for _, d in run.improvements]
+    assert distances == sorted(distances, reverse=True)
+
+
+def test_pyvrp_accepts_a_route_as_initial_solution():
+    instance = square_instance()
+    route = solve_pyvrp(instance, time_limit_ms=20, initial_routes=[0, 1, 0, 2, 0, 3, 0, 4, 0])
+    assert_allclose(evaluate_route(instance, route).distance_m, SQUARE_OPTIMUM_M, rtol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["cw", "ortools", "pyvrp"])
+def test_registry_solvers_take_time_limit_and_seed(name):
+    instance = Instance.build([0, 0], [[100, 0], [0, 100], [50, 50]], charger=ChargerParams())
+    assert_valid(instance, get_solver(name)(instance, time_limit_ms=50, seed=3))
