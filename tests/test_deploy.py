@@ -14,7 +14,7 @@ from api_support import REPO
 from service.api.metrics import Metrics
 
 DEPLOY = REPO / "deploy"
-METRIC = re.compile(r"\b(uav_route_[a-z_]+)")
+METRIC = re.compile(r"(?<![:\w])(uav_route_[a-z_]+)")  # not the recorded level:metric:op series
 
 
 def exported_names() -> set[str]:
