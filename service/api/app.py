@@ -22,6 +22,7 @@ from service.api.planning import load_planner
 from service.api.routes import router
 from service.api.schemas import RouteRequest
 from service.api.settings import Settings
+from service.api.web import router as web_router
 
 log = logging.getLogger("uav_route")
 
@@ -83,6 +84,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.planner = None
     install_handlers(app)
     app.include_router(router)
+    app.include_router(web_router)
     app.add_middleware(RouteMetricsMiddleware, metrics=metrics)
     app.openapi = lambda: build_openapi(app)  # type: ignore[method-assign]
     return app
