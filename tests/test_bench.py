@@ -120,3 +120,32 @@ def test_cli_tiny_run_writes_tables_and_plots(tmp_path):
     text = (tmp_path / "results.md").read_text()
     assert "| cw |" in text and "| pyvrp@50ms |" in text
     assert (tmp_path / "gap_vs_latency_n10.png").stat().st_size > 1000
+
+
+def test_load_checks_every_answer_with_the_evaluator():
+    import json
+
+    from benchmarks.load import request_pool, summarise_level
+    from service.solvers.clarke_wright import solve_clarke_wright
+
+    pool = request_pool(10, 200.0, "paper", count=2)
+    instance = pool[0][0]
+    route = solve_clarke_wright(instance)
+    good = json.dumps(
+        {
+            "route": route,
+            "mission_time_s": evaluate_route(instance, route).mission_time_s,
+            "decoding": {"compute_ms": 3.0, "fallback": False},
+        }
+    ).encode()
+    broken = json.dumps({"route": route[:-2] + [0], "mission_time_s": 1.0}).encode()
+    records = [
+        (0.010, 200, good, 0),
+        (0.020, 200, broken, 0),
+        (0.030, 503, b"busy", 0),
+        (0.5, 0, "ReadTimeout", 0),
+    ]
+    level = summarise_level(10, 4, 200.0, records, 1.0, pool)
+    assert (level.requests, level.ok, level.errors) == (4, 1, 3)
+    assert level.p50_ms == pytest.approx(10.0) and level.mean_compute_ms == 3.0
+    assert "infeasible route" in level.error_examples and "HTTP 503" in level.error_examples
