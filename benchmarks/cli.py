@@ -206,8 +206,8 @@ def run(args: argparse.Namespace) -> int:
             f"- instances: {SIDE_M / 1000:g} km square; sets {', '.join(config['sets'])}; seeds fixed "
             f"(benchmarks/instances.py); every route checked by evaluate_route",
             f"- instances per (preset, size, set): {config['instances']} at n <= 100, "
-            f"{config['instances_above_100']} above; runs at {config['long_budget_ms']:g} ms on "
-            f"the first {config['long_instances']} of each cell"
+            f"{config['instances_above_100']} above; the {config['long_budget_ms']:g} ms runs on "
+            f"{config['long_instances']} instance(s) per (preset, size), the sets in turn"
             if config["long_budget_ms"]
             else f"- instances per (preset, size, set): {config['instances']} at n <= 100, "
             f"{config['instances_above_100']} above",

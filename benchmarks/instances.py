@@ -40,13 +40,15 @@ PRESETS = {
 
 @dataclass(frozen=True)
 class BenchInstance:
-    """One seeded instance of a set, size and preset."""
+    """One seeded instance of a set, size and preset; `ordinal` is its place in the
+    (preset, size) cell when the sets take turns (index 0 of every set first)."""
 
     set_name: str
     n: int
     index: int
     preset: str
     instance: Instance
+    ordinal: int = 0
 
     @property
     def key(self) -> str:
@@ -83,21 +85,26 @@ def points_and_base(
 
 
 def make_instance(
-    set_name: str, n: int, index: int, preset: str = "paper", side_m: float = SIDE_M
+    set_name: str,
+    n: int,
+    index: int,
+    preset: str = "paper",
+    side_m: float = SIDE_M,
+    ordinal: int | None = None,
 ) -> BenchInstance:
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}; choose from {', '.join(PRESETS)}")
     base, points = points_and_base(set_name, n, index, side_m)
     instance = Instance.build(base, points, charger=PRESETS[preset], max_points=max(1000, n))
-    return BenchInstance(set_name, n, index, preset, instance)
+    return BenchInstance(set_name, n, index, preset, instance, index if ordinal is None else ordinal)
 
 
 def instance_grid(sizes, sets, presets, count_for_size, side_m: float = SIDE_M) -> list[BenchInstance]:
     """Every (preset, size, set, index) instance; `count_for_size(n)` instances per cell."""
     return [
-        make_instance(set_name, n, index, preset, side_m)
+        make_instance(set_name, n, index, preset, side_m, ordinal=index * len(sets) + position)
         for preset in presets
         for n in sizes
-        for set_name in sets
+        for position, set_name in enumerate(sets)
         for index in range(count_for_size(n))
     ]

@@ -33,7 +33,7 @@ class Method:
 
     family: str
     budget_ms: float | None = None
-    max_index: int | None = None  # run only on instance indices below this (long runs)
+    max_ordinal: int | None = None  # long runs: only the first instances of each (preset, size)
 
     @property
     def name(self) -> str:
@@ -44,7 +44,7 @@ class Method:
         return self.family in POLICY_FAMILIES
 
     def applies_to(self, bench: BenchInstance) -> bool:
-        return self.max_index is None or bench.index < self.max_index
+        return self.max_ordinal is None or bench.ordinal < self.max_ordinal
 
 
 @dataclass

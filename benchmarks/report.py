@@ -19,17 +19,18 @@ def write_csv(path: Path, records: list[dict]) -> None:
         writer.writerows(records)
 
 
-def _quality_cell(s: Summary | None) -> str:
+def _quality_cell(s: Summary | None, cell_instances: int) -> str:
     if s is None:
         return ""
+    subset = f" ‡{s.instances}" if s.instances < cell_instances else ""
     if not s.solved:
-        return f"— [0/{s.instances}]"
+        return f"— [0/{s.instances}]{subset}"
     cell = f"{s.mean_mission_h:.3f} h, {s.mean_gap_pct:+.2f} %"
     if s.solved < s.instances:
         cell += f" [{s.solved}/{s.instances}]"
     if s.fallbacks:
         cell += f" †{s.fallbacks}"
-    return cell
+    return cell + subset
 
 
 def _wall_cell(s: Summary | None) -> str:
@@ -63,7 +64,9 @@ def markdown_tables(summaries: list[Summary], method_order: list[str], set_name:
             rule,
         ]
         lines += [
-            f"| {m} | " + " | ".join(_quality_cell(cells.get((preset, n, m))) for n in sizes) + " |"
+            f"| {m} | "
+            + " | ".join(_quality_cell(cells.get((preset, n, m)), counts[(preset, n)]) for n in sizes)
+            + " |"
             for m in methods
         ]
         lines += ["", f"**Preset `{preset}`: mean wall time per instance (ms)**", "", header, rule]
@@ -74,7 +77,8 @@ def markdown_tables(summaries: list[Summary], method_order: list[str], set_name:
         lines.append("")
     lines.append(
         "[k/N]: solved k of N instances in time (means over the solved ones); "
-        "†k: the planner fell back to a classical heuristic on k instances."
+        "†k: the planner fell back to a classical heuristic on k instances; "
+        "‡k: run on only k of the instances (the sets in turn), so compare its gap, not its mean time."
     )
     return "\n".join(lines) + "\n"
 

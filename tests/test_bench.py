@@ -42,7 +42,7 @@ def test_methods_expand_over_budgets_and_long_runs():
         "pyvrp@50ms",
         "pyvrp@10000ms",
     ]
-    assert methods[-1].max_index == 1
+    assert methods[-1].max_ordinal == 1
     with pytest.raises(ValueError, match="unknown method"):
         build_methods(["lkh"], [10])
 
