@@ -109,7 +109,7 @@ class _Search:
             self.rate = instance.hover_charge_rate_w
             self.speed = instance.speed_mps
             self.last_free = not instance.recharge_after_last_trip
-            self.thover = [self._hover(t, self.tlen[t], self.trips[t]) for t in range(len(self.trips))]
+            self.thover = [self._hover(self.tlen[t], self.trips[t]) for t in range(len(self.trips))]
 
     # --- state -----------------------------------------------------------------
     def _refresh(self, t: int) -> None:
@@ -132,7 +132,7 @@ class _Search:
         self.cum[t] = cum
         self.tlen[t] = total + self.d0[prev] if trip else 0.0
 
-    def _hover(self, t: int, length: float, trip) -> float:
+    def _hover(self, length: float, trip) -> float:
         if not trip:
             return 0.0
         gain = max(self.harvest[trip[0]], self.harvest[trip[-1]])
@@ -359,7 +359,7 @@ class _Search:
             return None
         if self.check:
             for t in new:
-                self.thover[t] = self._hover(t, self.tlen[t], trips[t])
+                self.thover[t] = self._hover(self.tlen[t], trips[t])
         for trip in new.values():
             if trip:
                 touched.add(trip[0])
@@ -368,14 +368,13 @@ class _Search:
 
     def _mission_time_ok(self, new: dict, lengths) -> bool:
         """Mission time (oriented, longest hover flown last) does not grow with this move."""
-        est = dict(lengths)
-        est = {(len(self.trips) if t < 0 else t): length for t, length in est.items()}
+        est = {(len(self.trips) if t < 0 else t): length for t, length in lengths}
         old_dist = sum(self.tlen[t] for t in new if t < len(self.trips))
         new_dist = sum(est[t] for t in new)
         hover = list(self.thover)
         old_total = sum(hover) - (max(hover) if self.last_free and hover else 0.0)
         for t, trip in new.items():
-            h = self._hover(t, est[t], trip)
+            h = self._hover(est[t], trip)
             if t < len(hover):
                 hover[t] = h
             else:
