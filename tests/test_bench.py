@@ -149,3 +149,44 @@ def test_load_checks_every_answer_with_the_evaluator():
     assert (level.requests, level.ok, level.errors) == (4, 1, 3)
     assert level.p50_ms == pytest.approx(10.0) and level.mean_compute_ms == 3.0
     assert "infeasible route" in level.error_examples and "HTTP 503" in level.error_examples
+
+
+def test_policy_methods_call_the_planner_with_the_paper_widths(monkeypatch):
+    import sys
+    import types
+
+    from service.api.fallback import PlanResult
+    from service.solvers.clarke_wright import solve_clarke_wright
+
+    calls = []
+
+    class FakePlanner:
+        model_info = {"name": "fake", "version": "test", "sha256": None}
+
+        @classmethod
+        def load(cls, model_dir, threads):
+            return cls()
+
+        def warm_up(self):
+            pass
+
+        def plan(self, parsed, request, budget_ms):
+            calls.append((request.decoding, request.samples, request.beam_width, request.refine, budget_ms))
+            route = solve_clarke_wright(parsed.instance)
+            return PlanResult(route, {"strategy": request.decoding, "fallback": False}, self.model_info)
+
+    module = types.ModuleType("service.inference.planner")
+    module.RoutePlanner = FakePlanner
+    monkeypatch.setitem(sys.modules, "service.inference.planner", module)
+    methods = build_methods(["greedy", "sample", "beam", "multistart", "auto"], [10, 200])
+    rows = run_methods(tiny_instances()[:1], methods, Runner())
+    assert [r.method for r in rows] == ["greedy", "sample", "beam", "multistart", "auto@10ms", "auto@200ms"]
+    assert all(r.solved and r.strategy == c[0] for r, c in zip(rows, calls))
+    assert calls == [
+        ("greedy", None, None, False, 60000.0),
+        ("sample", 1280, None, False, 60000.0),
+        ("beam", None, 1000, False, 60000.0),
+        ("multistart", None, None, False, 60000.0),
+        ("auto", None, None, None, 10.0),
+        ("auto", None, None, None, 200.0),
+    ]
