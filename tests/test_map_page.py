@@ -9,6 +9,7 @@ screenshot to docs/map_page.png. It skips only when Chromium is not installed.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import socket
 import threading
@@ -22,6 +23,8 @@ from service.api.app import create_app
 from service.api.settings import Settings
 
 REPO = Path(__file__).resolve().parents[1]
+# The committed docs screenshot is refreshed only on request (UAV_ROUTE_SCREENSHOT=1), so a
+# test run leaves the working tree clean.
 SCREENSHOT = REPO / "docs" / "map_page.png"
 CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 CHROMIUM_FLAGS = [
@@ -214,8 +217,9 @@ def test_map_page_end_to_end(served_app, tmp_path):
             assert commands[-1] == 20
 
             page.evaluate("document.getElementById('panel').scrollTop = 0")
-            SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-            page.screenshot(path=str(SCREENSHOT))
+            shot = SCREENSHOT if os.environ.get("UAV_ROUTE_SCREENSHOT") else tmp_path / "map_page.png"
+            page.screenshot(path=str(shot))
+            assert shot.stat().st_size > 10_000
             assert not page_errors, page_errors
         finally:
             browser.close()
