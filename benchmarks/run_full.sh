@@ -1,0 +1,9 @@
+#!/bin/sh
+# The full benchmark run behind BENCHMARKS.md (about 25 minutes on 2 cores; run it on an idle machine).
+set -e
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+$PY -m benchmarks --suite tables "$@"
+$PY -m benchmarks --suite large "$@"
+$PY benchmarks/load.py
+$PY -m benchmarks.writeup

@@ -1,0 +1,212 @@
+"""Assemble BENCHMARKS.md from the result directories of a full run.
+
+    python -m benchmarks.writeup            # reads benchmarks/results/{tables,large,load}
+
+Generated parts: how to reproduce, the machine and versions (from the run's own
+results.md header), the comparison with the paper's published tables, every table,
+the plots. `benchmarks/notes.md` (hand-written: the headline and what it means) is
+placed after the introduction when present.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+from collections import defaultdict
+from pathlib import Path
+
+# The paper's Tables "small" and "large" (seed/000_fd97a61d28141ca9.txt): (cost h, time s, solved of 100)
+PAPER = {
+    20: {"OR-Tools": (2.378, 0.054), "CW": (2.428, 0.001), "Greedy": (2.392, 0.002), "Sample": (2.375, 0.039), "BS": (2.367, 0.013)},
+    50: {"OR-Tools": (3.072, 0.374), "CW": (3.169, 0.009), "Greedy": (3.142, 0.002), "Sample": (3.058, 0.116), "BS": (3.050, 0.056)},
+    100: {"OR-Tools": (3.900, 1.71), "CW": (4.069, 0.055), "Greedy": (4.000, 0.006), "Sample": (3.928, 0.304), "BS": (3.936, 0.209)},
+    150: {"OR-Tools": (4.492, 341.6), "CW": (4.733, 0.154), "Greedy": (4.631, 0.004), "Sample": (4.542, 0.577), "BS": (4.564, 0.479)},
+    200: {"OR-Tools": (None, 1000.0), "CW": (5.300, 0.343), "Greedy": (5.217, 0.006), "Sample": (5.097, 0.94), "BS": (5.142, 0.253)},
+}  # fmt: skip
+PAPER_SOLVED = {150: {"OR-Tools": 69}, 200: {"OR-Tools": 0}}
+OURS = {"OR-Tools": "ortools@1000ms", "CW": "cw", "Greedy": "greedy", "Sample": "sample", "BS": "beam"}
+
+
+def read_csv(path: Path) -> list[dict]:
+    with path.open(encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+def paper_comparison(raw: list[dict], preset: str = "paper") -> str:
+    """Paper-style gaps (mean cost over the best method's mean cost, minus one) side by side.
+
+    Ours over the instances on which all five mapped methods found a route, so the means
+    are over the same instances, as the paper's are.
+    """
+    times: dict[tuple[int, str], dict[tuple, float]] = defaultdict(dict)
+    walls: dict[tuple[int, str], list[float]] = defaultdict(list)
+    for r in raw:
+        if r["preset"] != preset or r["method"] not in OURS.values():
+            continue
+        n = int(r["n"])
+        walls[(n, r["method"])].append(float(r["wall_ms"]))
+        if r["solved"] == "True":
+            times[(n, r["method"])][(r["set_name"], r["index"])] = float(r["mission_time_s"])
+    lines = [
+        "| n | method | paper: cost (h) | paper: gap | paper: time (s) | ours: cost (h) | ours: gap | ours: time (s) | ours: solved |",
+        "|---:|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for n, methods in PAPER.items():
+        if not any(key[0] == n for key in walls):
+            continue
+        costs = {name: c for name, (c, _) in methods.items() if c is not None}
+        best_paper = min(costs.values())
+        ours = {name: times.get((n, OURS[name]), {}) for name in methods}
+        present = [name for name in methods if walls.get((n, OURS[name]))]
+        common = set.intersection(*(set(ours[name]) for name in present if ours[name])) if present else set()
+        means = {
+            name: statistics.fmean(ours[name][k] for k in common) / 3600
+            for name in present
+            if common and ours[name]
+        }
+        best_ours = min(means.values()) if means else None
+        for name, (cost, wall_s) in methods.items():
+            method = OURS[name]
+            paper_cost = f"{cost:.3f}" if cost is not None else "—"
+            paper_gap = (
+                "best" if cost == best_paper else (f"+{100 * (cost / best_paper - 1):.2f} %" if cost else "—")
+            )
+            solved_paper = PAPER_SOLVED.get(n, {}).get(name)
+            paper_time = f"{wall_s:g}" + (f" ({solved_paper}/100 solved)" if solved_paper is not None else "")
+            if name in means:
+                our_cost = f"{means[name]:.3f}"
+                our_gap = (
+                    "best" if means[name] == best_ours else f"+{100 * (means[name] / best_ours - 1):.2f} %"
+                )
+            else:
+                our_cost = our_gap = "—"
+            wall = walls.get((n, method))
+            our_time = f"{statistics.fmean(wall) / 1000:.3f}" if wall else "not run"
+            solved = f"{len(ours[name])}/{len(wall)}" if wall else ""
+            lines.append(
+                f"| {n} | {name} (ours: `{method}`) | {paper_cost} | {paper_gap} | {paper_time} | "
+                f"{our_cost} | {our_gap} | {our_time} | {solved} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def strip_title(text: str) -> tuple[str, str]:
+    """(header bullet lines, tables) of a results.md."""
+    lines = text.splitlines()
+    body = [line for line in lines if not line.startswith("# ")]
+    split = next((i for i, line in enumerate(body) if line.startswith("**")), len(body))
+    return "\n".join(body[:split]).strip(), "\n".join(body[split:]).strip()
+
+
+def build(results: Path, notes: Path | None) -> str:
+    parts = [
+        "# Benchmarks",
+        "",
+        "Mission time (the objective, PROBLEM.md section 4) and wall time of the trained policy "
+        "against Clarke-Wright, our local search, OR-Tools and PyVRP, on the same seeded instances "
+        "in the same run, every route checked and costed by the core evaluator "
+        "(`service.core.evaluate.evaluate_route`); then the HTTP service under load. "
+        "Everything below was generated by the commands in *Reproduce* (`python -m benchmarks.writeup` "
+        "assembles this file from `benchmarks/results/`).",
+        "",
+    ]
+    if notes is not None and notes.is_file():
+        parts += [notes.read_text(encoding="utf-8").strip(), ""]
+    parts += [
+        "## Reproduce",
+        "",
+        "```sh",
+        "uav-route bench                       # suite `tables`: n = 20..200 -> benchmarks/results/tables/",
+        "uav-route bench --suite large         # issue 9: n = 500, 1000 -> benchmarks/results/large/",
+        "python benchmarks/load.py             # HTTP load -> benchmarks/results/load/",
+        "python -m benchmarks.writeup          # this file",
+        "uav-route bench --quick               # a smoke run in about a minute",
+        "```",
+        "",
+        "`benchmarks/run_full.sh` runs the first four in order.",
+        "",
+        "## Setting",
+        "",
+        "- Instances (`benchmarks/instances.py`): a 7 km square; uniform points with the base at the "
+        "centre, at a random corner or uniform inside, and clustered points (2-7 Gaussian clusters) "
+        "with the base at the centre; seeded by (set, n, index), the same points under both presets. "
+        "Default UAV: safe trip range R = 20.19 km, so R/s = 4.4 (centre) down to 2.0-2.4 (corner), "
+        "2 to 8 trips per mission. The paper does not give its map size, so only gaps compare with it.",
+        "- Presets: `paper` = the default charger (battery full on arrival, hover time ~0: the "
+        "objective is flight time); `limited` = battery charge power capped at 87.6 W (every recharge "
+        "counts, and the last trip's recharge is free).",
+        "- Methods: the policy through `RoutePlanner.plan` (what the service runs): greedy, "
+        "sampling 1280, beam 1000, multistart (one rollout per first point over 8 symmetric "
+        "transforms), all without refinement, and `auto` at a latency budget (the planner chooses "
+        "the decoding and refines); Clarke-Wright; Clarke-Wright then our local search to a local "
+        "optimum (`cw+ls`); OR-Tools (PATH_CHEAPEST_ARC + guided local search) and PyVRP (iterated "
+        "local search) at time limits that include building their models. Wall time is measured "
+        "around the one call, on one core (1 inference thread; the classical solvers are "
+        "single-threaded).",
+        "- Gap: a method's mission time over the best found by any method on that instance, "
+        "minus one, averaged over instances (mean of ratios). An unsolved instance (no feasible "
+        "route in time) is excluded from the means and counted in [k/N].",
+        "",
+    ]
+    for suite, title in (
+        ("tables", "n = 20 to 200 (the paper's sizes)"),
+        ("large", "Large missions, n = 500 and 1000 (issue 9)"),
+    ):
+        path = results / suite / "results.md"
+        if not path.is_file():
+            continue
+        header, tables = strip_title(path.read_text(encoding="utf-8"))
+        parts += [f"## {title}", "", header, "", tables, ""]
+        if suite == "tables":
+            raw = read_csv(results / suite / "raw.csv")
+            parts += [
+                "### Beside the paper",
+                "",
+                "The paper's Tables 'small' and 'large' (100 instances per size, their map scale, "
+                "Python implementations, a GTX 2080Ti for the policy) against ours (preset `paper`). "
+                "Both gaps in the paper's own way: a method's mean cost over the best mean cost "
+                "among these five methods, minus one, over the instances all five solved. "
+                "Our OR-Tools column is `ortools@1000ms`; the paper ran OR-Tools with default "
+                "parameters and up to 1000 s.",
+                "",
+                paper_comparison(raw),
+            ]
+            pngs = sorted(
+                (results / suite).glob("gap_vs_latency_n*.png"), key=lambda p: int(p.stem.split("_n")[-1])
+            )
+            if pngs:
+                parts += ["### Gap against latency", ""]
+                parts += [
+                    f"![gap against latency, {p.stem}](benchmarks/results/{suite}/{p.name})" for p in pngs
+                ]
+                parts.append("")
+        else:
+            pngs = sorted(
+                (results / suite).glob("gap_vs_latency_n*.png"), key=lambda p: int(p.stem.split("_n")[-1])
+            )
+            parts += [f"![gap against latency, {p.stem}](benchmarks/results/{suite}/{p.name})" for p in pngs]
+            parts.append("")
+    load = results / "load" / "load.md"
+    if load.is_file():
+        text = load.read_text(encoding="utf-8").replace("# Service load", "## Service load", 1)
+        parts += [text.strip(), ""]
+    return "\n".join(parts) + "\n"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--results", default="benchmarks/results")
+    parser.add_argument("--notes", default="benchmarks/notes.md")
+    parser.add_argument("--out", default="BENCHMARKS.md")
+    args = parser.parse_args(argv)
+    text = build(Path(args.results), Path(args.notes))
+    Path(args.out).write_text(text, encoding="utf-8")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
