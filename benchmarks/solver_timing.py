@@ -5,8 +5,9 @@
 Instances: n uniform points in a square of half-width 5 km, base at the centre
 (R = 20.19 km, so n = 1000 needs ~17 trips), seeds 0.. (`tests.conftest.uniform_instance`).
 
-Table 1, per method: wall time (mean and max over seeds; model building included) and
-distance relative to Clarke-Wright. "LS" is our local search from Clarke-Wright to
+Table 1, per method: wall time (mean and max over seeds; model building included),
+distance and mission time (the objective, trips ordered by `order_trips`) relative to
+Clarke-Wright. "LS" is our local search from Clarke-Wright to
 convergence (its time excludes Clarke-Wright); "PyVRP first" is PyVRP's own
 construction until its first feasible solution; "PyVRP t ms" runs PyVRP unseeded for a
 t ms limit; OR-Tools counts as solved only when it finds a feasible route in time.
@@ -29,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from service.core.instance import Instance  # noqa: E402
-from service.core.trips import route_to_trips, trip_distances_m  # noqa: E402
+from service.core.trips import order_trips, route_to_trips, trip_distances_m, trips_mission_time_s  # noqa: E402
 from service.solvers.clarke_wright import clarke_wright_trips  # noqa: E402
 from service.solvers.errors import SolverTimeout  # noqa: E402
 from service.solvers.local_search import local_search, refine  # noqa: E402
@@ -48,6 +49,11 @@ def distance_m(instance: Instance, trips) -> float:
     return float(trip_distances_m(instance, trips).sum())
 
 
+def mission_s(instance: Instance, trips) -> float:
+    """The objective (PROBLEM.md section 4), trips oriented and ordered as the service does."""
+    return trips_mission_time_s(instance, order_trips(instance, trips))
+
+
 def timed(fn):
     start = time.perf_counter()
     try:
@@ -57,28 +63,21 @@ def timed(fn):
     return out, time.perf_counter() - start
 
 
-def solver_rows(instance: Instance, seed: int) -> dict[str, tuple[float | None, float]]:
-    """method -> (distance or None when unsolved, wall seconds)."""
-    rows: dict[str, tuple[float | None, float]] = {}
+def solver_rows(instance: Instance, seed: int) -> dict[str, tuple[list[list[int]] | None, float]]:
+    """method -> (trips, or None when unsolved; wall seconds)."""
+    rows: dict[str, tuple[list[list[int]] | None, float]] = {}
     cw, secs = timed(lambda: clarke_wright_trips(instance))
-    rows["Clarke-Wright"] = (distance_m(instance, cw), secs)
-    ls, secs = timed(lambda: local_search(instance, cw))
-    rows["LS (from CW)"] = (distance_m(instance, ls), secs)
+    rows["Clarke-Wright"] = (cw, secs)
+    rows["LS (from CW)"] = timed(lambda: local_search(instance, cw))
     route, first_s = pyvrp_first_answer(instance, seed=seed)
-    rows["PyVRP first"] = (distance_m(instance, route_to_trips(route)), first_s)
+    rows["PyVRP first"] = (route_to_trips(route), first_s)
     for limit_ms in PYVRP_LIMITS_MS:
         route, secs = timed(
             lambda limit_ms=limit_ms: solve_pyvrp(instance, time_limit_ms=limit_ms, seed=seed)
         )
-        rows[f"PyVRP {limit_ms} ms"] = (
-            None if route is None else distance_m(instance, route_to_trips(route)),
-            secs,
-        )
+        rows[f"PyVRP {limit_ms} ms"] = (None if route is None else route_to_trips(route), secs)
     route, secs = timed(lambda: solve_ortools(instance, time_limit_ms=ORTOOLS_LIMIT_MS, seed=seed))
-    rows[f"OR-Tools {ORTOOLS_LIMIT_MS} ms"] = (
-        None if route is None else distance_m(instance, route_to_trips(route)),
-        secs,
-    )
+    rows[f"OR-Tools {ORTOOLS_LIMIT_MS} ms"] = (None if route is None else route_to_trips(route), secs)
     return rows
 
 
@@ -101,31 +100,34 @@ def gap(values: list[float | None], reference: list[float]) -> str:
 def solver_table(sizes, seeds: int, charger) -> None:
     lines = []
     for n in sizes:
-        per_method: dict[str, list[tuple[float | None, float]]] = {}
-        for seed in range(seeds):
-            instance = uniform_instance(n, seed, HALF_WIDTH_M, charger=charger)
+        instances = [uniform_instance(n, seed, HALF_WIDTH_M, charger=charger) for seed in range(seeds)]
+        per_method: dict[str, list[tuple[list[list[int]] | None, float]]] = {}
+        for seed, instance in enumerate(instances):
             for method, result in solver_rows(instance, seed).items():
                 per_method.setdefault(method, []).append(result)
-        cw = [d for d, _ in per_method["Clarke-Wright"]]
+        cw_m = [distance_m(inst, t) for inst, (t, _) in zip(instances, per_method["Clarke-Wright"])]
+        cw_s = [mission_s(inst, t) for inst, (t, _) in zip(instances, per_method["Clarke-Wright"])]
         for method, results in per_method.items():
-            dists = [d for d, _ in results]
+            dists = [None if t is None else distance_m(inst, t) for inst, (t, _) in zip(instances, results)]
+            times = [None if t is None else mission_s(inst, t) for inst, (t, _) in zip(instances, results)]
             secs = np.array([s for _, s in results]) * 1e3
-            solved = sum(d is not None for d in dists)
-            mean_km = np.mean([d for d in dists if d is not None]) / 1e3 if solved else float("nan")
+            solved = [d for d in dists if d is not None]
+            mean_km = f"{np.mean(solved) / 1e3:.1f}" if solved else "-"
             lines.append(
                 [
                     method,
                     str(n),
                     f"{secs.mean():.1f}",
                     f"{secs.max():.1f}",
-                    f"{mean_km:.1f}",
-                    gap(dists, cw),
-                    f"{solved}/{seeds}",
+                    mean_km,
+                    gap(dists, cw_m),
+                    gap(times, cw_s),
+                    f"{len(solved)}/{seeds}",
                 ]
             )
     print_table(
         "Table 1: solvers (wall time includes model building)",
-        ["method", "n", "mean ms", "max ms", "dist km", "vs CW", "solved"],
+        ["method", "n", "mean ms", "max ms", "dist km", "dist vs CW", "mission vs CW", "solved"],
         lines,
     )
 
@@ -135,7 +137,7 @@ def refine_table(sizes, seeds: int, charger) -> None:
     for n in sizes:
         instances = [uniform_instance(n, seed, HALF_WIDTH_M, charger=charger) for seed in range(seeds)]
         starts = [clarke_wright_trips(inst) for inst in instances]
-        cw = [distance_m(inst, trips) for inst, trips in zip(instances, starts)]
+        cw = [mission_s(inst, trips) for inst, trips in zip(instances, starts)]
         for budget_ms in REFINE_BUDGETS_MS:
             cells = [str(n), str(budget_ms)]
             best = {}
@@ -145,13 +147,13 @@ def refine_table(sizes, seeds: int, charger) -> None:
                     start = time.perf_counter()
                     out = refine(inst, trips, start + budget_ms / 1e3, method=method)
                     secs.append(time.perf_counter() - start)
-                    dists.append(distance_m(inst, out))
+                    dists.append(mission_s(inst, out))
                 best[method] = np.mean([d / r for d, r in zip(dists, cw)])
                 cells.append(f"{gap(dists, cw)} ({1e3 * max(secs):.0f})")
             cells.append(min(best, key=best.get))
             lines.append(cells)
     print_table(
-        "Table 2: refine from Clarke-Wright, distance vs CW (max wall ms)",
+        "Table 2: refine from Clarke-Wright, mission time vs CW (max wall ms)",
         ["n", "budget ms", "numpy", "pyvrp (seeded)", "auto", "best"],
         lines,
     )
@@ -162,7 +164,7 @@ def warm_up() -> None:
     trips = clarke_wright_trips(instance)
     local_search(instance, trips)
     solve_pyvrp(instance, time_limit_ms=5, initial_routes=trips)
-    solve_ortools(instance, time_limit_ms=20)
+    solve_ortools(instance, time_limit_ms=200)
 
 
 def main(argv=None) -> int:

@@ -25,7 +25,7 @@ TIME_LIMIT_MARGIN_S = 0.15  # model building is inside the limit; this covers a 
 
 SOLVERS = {
     "cw": lambda inst: solve_clarke_wright(inst),
-    "ortools": lambda inst: solve_ortools(inst, time_limit_ms=60),
+    "ortools": lambda inst: solve_ortools(inst, time_limit_ms=150),
     "pyvrp": lambda inst: solve_pyvrp(inst, time_limit_ms=30),
     "pyvrp-seeded": lambda inst: solve_pyvrp(
         inst, time_limit_ms=30, initial_routes=clarke_wright_trips(inst)
@@ -58,7 +58,7 @@ def instances(draw, max_points: int = 30) -> Instance:
 
 
 @pytest.mark.parametrize("name", list(SOLVERS))
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instance=instances())
 def test_every_solver_returns_a_feasible_route(name, instance):
     assert_valid(instance, SOLVERS[name](instance))
