@@ -203,10 +203,24 @@ def test_pyvrp_first_answer_and_trace():
     assert distances == sorted(distances, reverse=True)
 
 
-def test_pyvrp_accepts_a_route_as_initial_solution():
+@pytest.mark.parametrize(
+    "initial",
+    [[0, 1, 0, 2, 0, 3, 0, 4, 0], [[1], [2], [3], [4]], [(1, 2), (3, 4)], np.array([[1, 2], [3, 4]])],
+)
+def test_pyvrp_accepts_routes_or_trips_as_initial_solution(initial):
     instance = square_instance()
-    route = solve_pyvrp(instance, time_limit_ms=20, initial_routes=[0, 1, 0, 2, 0, 3, 0, 4, 0])
+    route = solve_pyvrp(instance, time_limit_ms=20, initial_routes=initial)
     assert_allclose(evaluate_route(instance, route).distance_m, SQUARE_OPTIMUM_M, rtol=1e-9)
+
+
+def test_seeded_pyvrp_is_never_worse_than_its_seed():
+    instance = uniform_instance(150, seed=8)
+    seed_trips = clarke_wright_trips(instance)
+    route = solve_pyvrp(instance, time_limit_ms=1, initial_routes=seed_trips)  # no time to search
+    assert_valid(instance, route)
+    assert evaluate_route(instance, route).mission_time_s <= evaluate_route(
+        instance, solve_clarke_wright(instance)
+    ).mission_time_s * (1 + 1e-12)
 
 
 @pytest.mark.parametrize("name", ["cw", "ortools", "pyvrp"])

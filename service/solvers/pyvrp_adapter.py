@@ -37,7 +37,13 @@ from pyvrp.solve import SolveParams
 
 from service.core.evaluate import route_problems
 from service.core.instance import Instance
-from service.core.trips import ordered_route, route_to_trips, trips_to_route
+from service.core.trips import (
+    order_trips,
+    ordered_route,
+    route_to_trips,
+    trips_mission_time_s,
+    trips_to_route,
+)
 from service.solvers.errors import SolverTimeout
 from service.solvers.integer_metric import leg_matrix, range_units
 from service.solvers.neighbours import nearest_neighbours
@@ -160,7 +166,7 @@ def run_pyvrp(
     which cannot be interrupted. All reported times are from `start` (default now).
     """
     start = time.perf_counter() if start is None else start
-    trips = [list(t) for t in initial_routes or [] if len(t)]
+    trips = _as_trips(initial_routes)
     data = problem_data(instance)
     rng = RandomNumberGenerator(seed=seed)
     params = SolveParams()
@@ -195,17 +201,29 @@ def solve_pyvrp(
 ) -> list[int]:
     """Best route PyVRP finds in the time limit (default 1 s), ordered for mission time.
 
-    `initial_routes` (a list of trips, or a route with 0s) warm-starts the search.
+    `initial_routes` (a list of trips, or a route with 0s) warm-starts the search; the
+    answer is then never worse in mission time than those routes, when they are feasible.
     Raises SolverTimeout when no feasible route was found in time.
     """
     start = time.perf_counter()
     limit_ms = DEFAULT_TIME_LIMIT_MS if time_limit_ms is None else float(time_limit_ms)
-    if initial_routes is not None and len(initial_routes) and not isinstance(initial_routes[0], list):
-        initial_routes = route_to_trips(initial_routes)
-    run = run_pyvrp(instance, start + limit_ms / 1000.0, seed, initial_routes, start=start)
-    if run.trips is None:
+    seed_trips = _as_trips(initial_routes)
+    run = run_pyvrp(instance, start + limit_ms / 1000.0, seed, seed_trips, start=start)
+    candidates = [] if run.trips is None else [order_trips(instance, run.trips)]
+    if seed_trips and not route_problems(instance, trips_to_route(seed_trips)):
+        candidates.append(order_trips(instance, seed_trips))
+    if not candidates:
         raise SolverTimeout("pyvrp", limit_ms, instance.n_points)
-    return ordered_route(instance, trips_to_route(run.trips))
+    return trips_to_route(min(candidates, key=lambda trips: trips_mission_time_s(instance, trips)))
+
+
+def _as_trips(routes) -> list[list[int]]:
+    """Trips from a list of trips or from a route with 0s between trips."""
+    if routes is None or len(routes) == 0:
+        return []
+    if np.isscalar(routes[0]):
+        return route_to_trips(routes)
+    return [[int(p) for p in trip] for trip in routes if len(trip)]
 
 
 def pyvrp_first_answer(instance: Instance, seed: int = 0, max_s: float = 60.0) -> tuple[list[int], float]:
