@@ -9,6 +9,7 @@ a route that fails it, or a planner that raises, falls back to Clarke-Wright.
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -63,6 +64,18 @@ def resolve_model_dir(model_dir: Path) -> Path:
     return exports[0] if len(exports) == 1 else model_dir
 
 
+def _model_dict(planner: Any) -> dict[str, Any]:
+    """The planner's {name, version, sha256}, from whichever attribute it offers."""
+    for attribute in ("model_info", "info", "model"):
+        value = getattr(planner, attribute, None)
+        if isinstance(value, Mapping):
+            return dict(value)
+        nested = getattr(value, "info", None)
+        if isinstance(nested, Mapping):
+            return dict(nested)
+    return {}
+
+
 def load_planner(settings: Settings) -> PlannerState:
     """Load and warm up the planner once; raises PlannerUnavailableError unless degraded_ok."""
     reason: str | None = None
@@ -79,7 +92,7 @@ def load_planner(settings: Settings) -> PlannerState:
             reason = f"the model in {settings.model_dir} could not be loaded: {type(err).__name__}: {err}"
             reason = reason[:500]
         else:
-            model = dict(getattr(planner, "model_info", None) or getattr(planner, "model", None) or {})
+            model = _model_dict(planner)
             fallback = ClassicalPlanner()
             fallback.warm_up()
             return PlannerState(planner, fallback, ready=True, kind="learned", reason=None, model=model)
