@@ -311,3 +311,23 @@ def test_any_parameters_give_a_route_or_a_4xx(client, uav, charger, coords):
         assert all(t["distance_m"] <= body["max_trip_distance_m"] * (1 + 1e-9) for t in body["trips"])
     else:
         assert body["error"] and "Traceback" not in response.text
+
+
+def test_slow_body_is_408():
+    import anyio
+    from starlette.requests import Request
+
+    from service.api.errors import ApiError
+    from service.api.routes import _read_body
+
+    async def receive():
+        await anyio.sleep(2)
+        return {"type": "http.request", "body": b"{}", "more_body": False}
+
+    async def read():
+        request = Request({"type": "http", "method": "POST", "path": "/route", "headers": []}, receive)
+        with pytest.raises(ApiError) as refused:
+            await _read_body(request, limit=1000, timeout_s=0.05)
+        assert refused.value.status_code == 408 and refused.value.reason == "body_timeout"
+
+    anyio.run(read)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from functools import partial
 from typing import Annotated, Any, Literal
 
+import anyio
 import anyio.to_thread
 import numpy as np
 from fastapi import APIRouter, Depends, Query, Request
@@ -38,6 +39,7 @@ ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     for code, text in {
         400: "Malformed JSON, or an output format this build cannot render",
         401: "API key missing or wrong (only when the server has one configured)",
+        408: "The request body did not arrive in time",
         413: "Request body larger than the configured limit",
         415: "Content-Type is not JSON",
         422: "The request is invalid or cannot be routed; `field` and `point_indices` say where",
@@ -96,7 +98,18 @@ def _check_content_type(request: Request) -> None:
     )
 
 
-async def _read_body(request: Request, limit: int) -> bytes:
+async def _read_body(request: Request, limit: int, timeout_s: float) -> bytes:
+    """The raw body, refused early when too large (declared or streamed) or too slow (408)."""
+    try:
+        with anyio.fail_after(timeout_s):
+            return await _read_limited(request, limit)
+    except TimeoutError:
+        raise ApiError(
+            408, f"the request body did not arrive within {timeout_s:g} s", "body_timeout"
+        ) from None
+
+
+async def _read_limited(request: Request, limit: int) -> bytes:
     too_large = ApiError(413, f"request body exceeds the limit of {limit} bytes", "body_too_large")
     declared = request.headers.get("content-length")
     if declared is not None:
@@ -238,7 +251,7 @@ async def post_route(
     started = time.perf_counter()
     settings: Settings = request.app.state.settings
     _check_content_type(request)
-    raw = await _read_body(request, settings.max_body_bytes)
+    raw = await _read_body(request, settings.max_body_bytes, settings.body_timeout_s)
     work = partial(route_sync, raw, format, state, settings, request.app.state.metrics, started)
     outcome = await anyio.to_thread.run_sync(work, limiter=request.app.state.limiter)
     request.state.strategy = outcome.strategy
