@@ -60,7 +60,14 @@ if [[ -z "$BASE_IMAGE" ]]; then
     fi
 fi
 
-# 3. build
+# 3. build, from the committed tree (CONTEXT=worktree: from the working tree as it is)
+CONTEXT=${CONTEXT:-head}
+if [[ "$CONTEXT" == head ]]; then
+    rm -rf "$WORK/context" && mkdir -p "$WORK/context"
+    git archive HEAD | tar -x -C "$WORK/context"
+    cd "$WORK/context"
+    log "build context: git HEAD $(git -C "$REPO" rev-parse --short HEAD)"
+fi
 log "building $IMAGE from Dockerfile (BASE_IMAGE=$BASE_IMAGE)"
 start=$(date +%s)
 # This host's CA bundle, mounted for the RUN steps only, lets pip through a TLS-intercepting proxy.
@@ -81,6 +88,8 @@ if podman "${STORAGE[@]}" run --rm --runtime runc "${ULIMITS[@]}" --network none
     fail "torch is importable in the serving image"
 fi
 log "torch is not installed in the image"
+
+cd "$REPO"
 
 # 4. run, like `docker run -p 8000:8000 IMAGE` (degraded mode only if no model can be served)
 run_container() {
