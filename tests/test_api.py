@@ -469,3 +469,29 @@ def test_cli_serve_flags_override_settings(monkeypatch):
     )
     args = build_parser().parse_args(["serve", "--port", "8123", "--workers", "2"])
     assert (serve_settings(args).port, serve_settings(args).workers) == (8123, 2)
+
+
+@pytest.mark.parametrize("fmt", ["geojson", "plan", "wpl"])
+def test_real_formats(client, fmt):
+    pytest.importorskip("service.formats")
+    payload = example(origin={"lat": 48.137, "lon": 11.575})
+    response = client.post(f"/route?format={fmt}", json=payload)
+    assert response.status_code == 200, response.text
+    assert response.content
+    if fmt == "geojson":
+        assert response.headers["content-type"].startswith("application/geo+json")
+        assert response.json()["type"] == "FeatureCollection"
+
+
+def test_geographic_format_of_an_xy_request_needs_origin(client):
+    pytest.importorskip("service.formats")
+    response = client.post("/route?format=geojson", json=example())
+    assert response.status_code == 422
+    assert response.json()["field"] == "origin"
+
+
+def test_include_geojson(client):
+    pytest.importorskip("service.formats")
+    body = client.post("/route", json=example(origin={"lat": 48.1, "lon": 11.5}, include_geojson=True)).json()
+    assert body["geojson"]["type"] == "FeatureCollection"
+    assert len(body["route"]) == 4

@@ -132,6 +132,7 @@ async def _read_limited(request: Request, limit: int) -> bytes:
 
 
 def _render(fmt: str, body: dict[str, Any], parsed: ParsedRequest) -> tuple[bytes, str]:
+    """service.formats.render, imported lazily: 400 when unavailable, 422 naming the field it lacks."""
     field = "format" if fmt != "json" else "include_geojson"
     try:
         from service.formats import render
@@ -142,12 +143,16 @@ def _render(fmt: str, body: dict[str, Any], parsed: ParsedRequest) -> tuple[byte
     try:
         content, media_type = render(fmt, body, parsed)
     except (ValueError, LookupError, NotImplementedError) as err:
+        at_fault = getattr(err, "field", None)
+        if at_fault and at_fault != "format":
+            raise ApiError(422, f"{at_fault}: {err} (format={fmt})", "format_input", at_fault) from None
         raise ApiError(400, f"cannot render format {fmt!r}: {err}", "format_unavailable", field) from None
     if isinstance(content, (dict, list)):
-        content = json.dumps(content, allow_nan=False)
-    if isinstance(content, str):
-        content = content.encode("utf-8")
-    return content, media_type or FORMAT_MEDIA_TYPES.get(fmt, "application/octet-stream")
+        text: str | bytes = json.dumps(content, allow_nan=False)
+    else:
+        text = content
+    data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
+    return data, media_type or FORMAT_MEDIA_TYPES.get(fmt, "application/octet-stream")
 
 
 @dataclass(frozen=True)
