@@ -63,6 +63,7 @@ class FakePlanner:
 
     model = {"name": "fake-policy", "version": "7", "sha256": "ab" * 32}
     threads_seen: list[str] = []
+    budgets_seen: list[float] = []
     load_args: list = []
 
     @classmethod
@@ -78,6 +79,7 @@ class FakePlanner:
 
     def plan(self, parsed, request, budget_ms):
         type(self).threads_seen.append(threading.current_thread().name)
+        type(self).budgets_seen.append(budget_ms)
         decoding = {"strategy": "greedy", "width": 1, "compute_ms": 0.25, "budget_ms": budget_ms}
         return SimpleNamespace(
             route=self.route(parsed.instance.n_points), decoding=decoding, model=self.model
@@ -118,6 +120,7 @@ def use_planner(monkeypatch):
         module.RoutePlanner = planner_cls
         monkeypatch.setitem(sys.modules, PLANNER_MODULE, module)
         planner_cls.threads_seen = []
+        planner_cls.budgets_seen = []
 
     return install
 
@@ -271,6 +274,8 @@ def test_learned_planner_is_used_and_runs_in_a_worker_thread(use_planner):
         assert body["model"]["name"] == "fake-policy"
         assert metric_value(client, "uav_route_model_info", name="fake-policy", planner="learned") == 1
     assert FakePlanner.load_args[1] == 3
+    # the planner gets what is left of the request's budget; the response reports the request's
+    assert 0 < FakePlanner.budgets_seen[0] < 200 and body["decoding"]["budget_ms"] == 200
     assert FakePlanner.threads_seen and all("AnyIO worker" in name for name in FakePlanner.threads_seen)
 
 

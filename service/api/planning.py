@@ -126,14 +126,29 @@ def figures_finite(evaluation: RouteEvaluation) -> bool:
     return bool(np.all(np.isfinite(scalars)) and all(np.all(np.isfinite(a)) for a in arrays))
 
 
+def planner_budget_ms(budget_ms: float, elapsed_ms: float, n_points: int) -> float:
+    """What the planner may spend: the request's budget less the time already gone (body, parsing,
+    queueing) and a reserve for the feasibility re-check and the response (~5 us a point)."""
+    reserve_ms = 1.0 + 0.005 * n_points
+    return max(1.0, budget_ms - elapsed_ms - reserve_ms)
+
+
 def plan_checked(
-    state: PlannerState, parsed: ParsedRequest, request: RouteRequest, budget_ms: float
+    state: PlannerState,
+    parsed: ParsedRequest,
+    request: RouteRequest,
+    budget_ms: float,
+    planner_budget: float | None = None,
 ) -> CheckedPlan:
-    """Plan, then re-check the route with the core evaluator; never returns an infeasible route."""
+    """Plan, then re-check the route with the core evaluator; never returns an infeasible route.
+
+    `budget_ms` is the request's budget (reported); `planner_budget` what the planner may spend.
+    """
+    planner_budget = budget_ms if planner_budget is None else planner_budget
     reason: str | None = None
     cause = "planner_error"
     try:
-        result = state.planner.plan(parsed, request, budget_ms)
+        result = state.planner.plan(parsed, request, planner_budget)
         evaluation = evaluate_route(parsed.instance, list(result.route))
     except InstanceError:
         raise
@@ -148,7 +163,7 @@ def plan_checked(
         log.exception("the planner failed; falling back to Clarke-Wright")
         reason = f"the planner failed: {type(err).__name__}"
     else:
-        decoding = {**DECODING_DEFAULTS, "budget_ms": budget_ms, **dict(result.decoding)}
+        decoding = {**DECODING_DEFAULTS, **dict(result.decoding), "budget_ms": budget_ms}
         degraded = "degraded" if state.planner is state.fallback else None
         return CheckedPlan(evaluation, decoding, dict(result.model or state.model), degraded)
     log.warning("falling back to Clarke-Wright (n=%d): %s", parsed.instance.n_points, reason)

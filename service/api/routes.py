@@ -21,7 +21,7 @@ from pydantic import ValidationError
 from service.api.convert import ParsedRequest, build_response, request_to_instance
 from service.api.errors import ApiError, from_instance_error, from_validation_error
 from service.api.metrics import Metrics, strategy_label
-from service.api.planning import PlannerState, figures_finite, plan_checked
+from service.api.planning import PlannerState, figures_finite, plan_checked, planner_budget_ms
 from service.api.schemas import ErrorBody, RouteRequest, RouteResponse
 from service.api.settings import Settings
 from service.core.instance import InstanceError
@@ -188,7 +188,9 @@ def _route(
         ) from None
     budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
     try:
-        checked = plan_checked(state, parsed, request, budget_ms)
+        elapsed_ms = (time.perf_counter() - started) * 1000.0
+        spend_ms = planner_budget_ms(budget_ms, elapsed_ms, parsed.instance.n_points)
+        checked = plan_checked(state, parsed, request, budget_ms, spend_ms)
     except InstanceError as err:
         raise from_instance_error(err) from None
     if not figures_finite(checked.evaluation):
