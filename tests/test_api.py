@@ -22,6 +22,8 @@ from api_support import (
     xy_request,
 )
 from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from service.api.app import create_app
 from service.api.planning import PlannerUnavailableError
@@ -500,3 +502,28 @@ def test_include_geojson(client):
     body = client.post("/route", json=example(origin={"lat": 48.1, "lon": 11.5}, include_geojson=True)).json()
     assert body["geojson"]["type"] == "FeatureCollection"
     assert len(body["route"]) == 4
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    points=st.lists(
+        st.tuples(st.floats(-9000, 9000), st.floats(-9000, 9000)).filter(lambda p: math.hypot(*p) < 9500),
+        min_size=1,
+        max_size=40,
+    ),
+    limited=st.booleans(),
+    recharge=st.booleans(),
+    decoding=st.sampled_from(["auto", "greedy", "beam"]),
+)
+def test_property_every_answer_is_feasible_and_agrees_with_the_evaluator(
+    client, points, limited, recharge, decoding
+):
+    payload = xy_request(
+        points,
+        charger={"max_charge_power_w": 87.6 if limited else None},
+        recharge_after_last_trip=recharge,
+        decoding=decoding,
+    )
+    response = client.post("/route", json=payload)
+    assert response.status_code == 200, response.text
+    check_route_response(payload, response.json())
