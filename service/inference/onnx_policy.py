@@ -1,0 +1,265 @@
+"""The exported policy (encoder + one decoder step) behind two onnxruntime sessions.
+
+`OnnxPolicy.load` checks the manifest (every listed file present with its sha256, the
+encoder/decoder input and output names) before it creates any session, and fails with
+`ModelLoadError` saying what is wrong. Sessions run on the CPU execution provider with
+explicit intra/inter-op thread counts (workers x threads <= cores).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+CACHE_NAMES = ("node_embeddings", "glimpse_key", "glimpse_val", "logit_key", "graph_context")
+STEP_NAMES = ("range_norm", "last_node", "remaining_range", "mask")
+PROVIDER = "CPUExecutionProvider"
+
+# What the policy was trained on when the manifest does not say (`trained_on`).
+DEFAULT_TRAINED_ON = {"n_min": 10, "n_max": 200, "range_norm_min": 2.0, "range_norm_max": 30.0}
+
+
+class ModelLoadError(RuntimeError):
+    """The model directory cannot be served: missing file, checksum mismatch, wrong interface."""
+
+
+@dataclass(frozen=True)
+class EncoderCache:
+    """The encoder's fixed context for Bc instance rows, shared by every rollout of a row."""
+
+    node_embeddings: np.ndarray  # (Bc, N+1, d)
+    glimpse_key: np.ndarray  # (Bc, H, N+1, dk)
+    glimpse_val: np.ndarray  # (Bc, H, N+1, dk)
+    logit_key: np.ndarray  # (Bc, N+1, d)
+    graph_context: np.ndarray  # (Bc, d)
+    range_norm: np.ndarray  # (Bc,) float32
+
+    @property
+    def batch_size(self) -> int:
+        return len(self.range_norm)
+
+    @property
+    def n_nodes(self) -> int:
+        return self.node_embeddings.shape[1]
+
+    def take(self, rows) -> EncoderCache:
+        rows = np.asarray(rows, dtype=np.int64)
+        return EncoderCache(*(np.ascontiguousarray(getattr(self, f)[rows]) for f in self._fields()))
+
+    @staticmethod
+    def concat(caches: list[EncoderCache]) -> EncoderCache:
+        return EncoderCache(
+            *(np.concatenate([getattr(c, f) for c in caches]) for f in EncoderCache._fields())
+        )
+
+    @staticmethod
+    def _fields() -> tuple[str, ...]:
+        return (*CACHE_NAMES, "range_norm")
+
+
+def sha256_file(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _read_manifest(model_dir: Path) -> tuple[Path, dict[str, Any]]:
+    """The manifest of `model_dir`, or of `model_dir/policy` when the parent is given."""
+    for directory in (model_dir, model_dir / "policy"):
+        path = directory / "manifest.json"
+        if path.is_file():
+            try:
+                return directory, json.loads(path.read_text(encoding="utf-8"))
+            except (OSError, json.JSONDecodeError) as err:
+                raise ModelLoadError(f"cannot read {path}: {err}") from None
+    raise ModelLoadError(f"no manifest.json in {model_dir} (nor in {model_dir / 'policy'})")
+
+
+def verify_manifest(model_dir: Path, manifest: dict[str, Any]) -> dict[str, str]:
+    """Every file the manifest lists exists and has its sha256; returns {file: sha256}."""
+    files = manifest.get("files")
+    if not isinstance(files, dict) or not files:
+        raise ModelLoadError(f"{model_dir / 'manifest.json'} lists no files with their sha256")
+    digests: dict[str, str] = {}
+    problems: list[str] = []
+    for name, entry in files.items():
+        expected = entry.get("sha256") if isinstance(entry, dict) else None
+        path = model_dir / name
+        if not expected:
+            problems.append(f"{name}: no sha256 in the manifest")
+        elif not path.is_file():
+            problems.append(f"{name}: missing")
+        else:
+            actual = sha256_file(path)
+            if actual != expected:
+                problems.append(f"{name}: sha256 {actual} does not match the manifest's {expected}")
+            digests[name] = actual
+    for part in ("encoder", "decoder"):
+        file = (manifest.get(part) or {}).get("file")
+        if not file:
+            problems.append(f"the manifest names no {part} file")
+        elif file not in files:
+            problems.append(f"the {part} file {file} has no sha256 in the manifest")
+    if problems:
+        raise ModelLoadError(f"model in {model_dir} failed verification: " + "; ".join(problems))
+    return digests
+
+
+class OnnxPolicy:
+    """encode() once per instance batch, then step() once per decoding step."""
+
+    def __init__(self, model_dir: Path, manifest: dict[str, Any], digests: dict[str, str], encoder, decoder):
+        self.model_dir = model_dir
+        self.manifest = manifest
+        self.digests = digests
+        self._encoder = encoder
+        self._decoder = decoder
+
+    @classmethod
+    def load(cls, model_dir: str | Path, threads: int = 1, inter_op_threads: int = 1) -> OnnxPolicy:
+        """Verify the manifest and its files, then create both sessions; raises ModelLoadError."""
+        try:
+            import onnxruntime as ort
+        except ImportError as err:
+            raise ModelLoadError(f"onnxruntime is not installed: {err}") from None
+        if PROVIDER not in ort.get_available_providers():
+            raise ModelLoadError(
+                f"onnxruntime offers {ort.get_available_providers()}, not the required {PROVIDER}"
+            )
+        if threads < 1 or inter_op_threads < 1:
+            raise ModelLoadError(f"threads must be >= 1, got {threads} / {inter_op_threads}")
+        directory, manifest = _read_manifest(Path(model_dir))
+        digests = verify_manifest(directory, manifest)
+
+        def session(part: str):
+            options = ort.SessionOptions()
+            options.intra_op_num_threads = threads
+            options.inter_op_num_threads = inter_op_threads
+            options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+            options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+            path = directory / manifest[part]["file"]
+            try:
+                sess = ort.InferenceSession(str(path), sess_options=options, providers=[PROVIDER])
+            except Exception as err:  # onnxruntime raises its own exception types
+                raise ModelLoadError(f"onnxruntime cannot load {path}: {err}") from None
+            if PROVIDER not in sess.get_providers():
+                raise ModelLoadError(f"{path} did not get the {PROVIDER}: {sess.get_providers()}")
+            return sess
+
+        encoder, decoder = session("encoder"), session("decoder")
+        _check_names(encoder, ["coords", "range_norm"], list(CACHE_NAMES), "encoder")
+        _check_names(decoder, [*CACHE_NAMES, *STEP_NAMES], ["log_probs"], "decoder")
+        return cls(directory, manifest, digests, encoder, decoder)
+
+    @property
+    def name(self) -> str:
+        return str(self.manifest.get("name", "uav-route-policy"))
+
+    @property
+    def version(self) -> str:
+        return str(self.manifest.get("version", "unknown"))
+
+    @property
+    def sha256(self) -> str:
+        """One digest for the pair: sha256 of "<encoder sha256>:<decoder sha256>"."""
+        enc = self.digests[self.manifest["encoder"]["file"]]
+        dec = self.digests[self.manifest["decoder"]["file"]]
+        return hashlib.sha256(f"{enc}:{dec}".encode()).hexdigest()
+
+    @property
+    def trained_on(self) -> dict[str, float]:
+        """The n and R/s ranges the policy was trained on (manifest `trained_on`, else defaults)."""
+        given = self.manifest.get("trained_on") or {}
+        return {key: given.get(key, value) for key, value in DEFAULT_TRAINED_ON.items()}
+
+    @property
+    def info(self) -> dict[str, Any]:
+        return {"name": self.name, "version": self.version, "sha256": self.sha256}
+
+    def encode(self, coords: np.ndarray, range_norm) -> EncoderCache:
+        """coords (Bc, N+1, 2) or (N+1, 2) in the policy frame, range_norm (Bc,) or scalar."""
+        coords = np.asarray(coords, dtype=np.float32)
+        if coords.ndim == 2:
+            coords = coords[None]
+        range_norm = np.ascontiguousarray(
+            np.broadcast_to(np.asarray(range_norm, dtype=np.float32), (coords.shape[0],))
+        )
+        outputs = self._encoder.run(
+            list(CACHE_NAMES), {"coords": np.ascontiguousarray(coords), "range_norm": range_norm}
+        )
+        return EncoderCache(*outputs, range_norm=range_norm)
+
+    def step(
+        self, cache: EncoderCache, last_node: np.ndarray, remaining: np.ndarray, mask: np.ndarray
+    ) -> np.ndarray:
+        """log-probs (Bc, R, N+1) float32, -inf where `mask` (Bc, R, N+1) is False."""
+        feeds = {
+            "node_embeddings": cache.node_embeddings,
+            "glimpse_key": cache.glimpse_key,
+            "glimpse_val": cache.glimpse_val,
+            "logit_key": cache.logit_key,
+            "graph_context": cache.graph_context,
+            "range_norm": cache.range_norm,
+            "last_node": np.ascontiguousarray(last_node, dtype=np.int64),
+            "remaining_range": np.ascontiguousarray(remaining, dtype=np.float32),
+            "mask": np.ascontiguousarray(mask, dtype=bool),
+        }
+        return self._decoder.run(None, feeds)[0]
+
+    def stepper(self, cache: EncoderCache, rollouts: int) -> Stepper:
+        """A decoder step for a fixed (Bc, R) with pre-bound buffers (no per-step binding)."""
+        return Stepper(self._decoder, cache, rollouts)
+
+
+class Stepper:
+    """One decoder step on pre-bound input/output buffers: the loop only copies the state in.
+
+    The returned log-probs array is reused by the next call; consume it first.
+    """
+
+    def __init__(self, session, cache: EncoderCache, rollouts: int):
+        import onnxruntime as ort
+
+        batch, nodes = cache.batch_size, cache.n_nodes
+        self.shape = (batch, rollouts, nodes)
+        self.last_node = np.zeros((batch, rollouts), dtype=np.int64)
+        self.remaining = np.zeros((batch, rollouts), dtype=np.float32)
+        self.mask = np.zeros(self.shape, dtype=bool)
+        self.log_probs = np.empty(self.shape, dtype=np.float32)
+        self._session = session
+        self._binding = session.io_binding()
+        # OrtValues over numpy memory (no copy), kept alive with the binding
+        arrays = {name: getattr(cache, name) for name in (*CACHE_NAMES, "range_norm")}
+        arrays |= {"last_node": self.last_node, "remaining_range": self.remaining, "mask": self.mask}
+        self._values = {name: ort.OrtValue.ortvalue_from_numpy(a) for name, a in arrays.items()}
+        for name, value in self._values.items():
+            self._binding.bind_ortvalue_input(name, value)
+        self._binding.bind_output("log_probs", "cpu", 0, np.float32, self.shape, self.log_probs.ctypes.data)
+
+    def __call__(self, last_node, remaining, mask) -> np.ndarray:
+        """log-probs (Bc, R, N+1) for flat or shaped (Bc*R[, N+1]) state arrays."""
+        np.copyto(self.last_node, np.reshape(last_node, self.last_node.shape))
+        np.copyto(self.remaining, np.reshape(remaining, self.remaining.shape), casting="same_kind")
+        np.copyto(self.mask, np.reshape(mask, self.shape))
+        return self.run()
+
+    def run(self) -> np.ndarray:
+        """log-probs for what the input buffers (`last_node`, `remaining`, `mask`) hold now."""
+        self._session.run_with_iobinding(self._binding)
+        return self.log_probs
+
+
+def _check_names(session, inputs: list[str], outputs: list[str], part: str) -> None:
+    got_in = [i.name for i in session.get_inputs()]
+    got_out = [o.name for o in session.get_outputs()]
+    if sorted(got_in) != sorted(inputs) or got_out != outputs:
+        raise ModelLoadError(
+            f"the {part} has inputs {got_in} and outputs {got_out}; expected {inputs} -> {outputs}"
+        )
