@@ -21,6 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
+from service.cancellation import cancelled
 from service.core.evaluate import route_problems
 from service.core.instance import Instance
 from service.core.state import MASK_RTOL, DecodingState
@@ -316,7 +317,8 @@ class _Run:
 
 
 class _Clock:
-    """Stops a loop before a step that would end past the deadline (predicted by the last step)."""
+    """Stops a loop before a step that would end past the deadline (predicted by the last step),
+    or at once when the request was cancelled (service.cancellation: the client went away)."""
 
     def __init__(self, deadline: float):
         self.deadline = deadline
@@ -326,7 +328,7 @@ class _Clock:
     def may_step(self) -> bool:
         now = time.perf_counter()
         self.step_s, self.last = now - self.last, now
-        return now + self.step_s <= self.deadline
+        return now + self.step_s <= self.deadline and not cancelled()
 
 
 def run_rollouts(
