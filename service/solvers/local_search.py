@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from service.cancellation import cancelled
 from service.core.instance import Instance
 from service.core.trips import order_trips, trip_distances_m, trips_mission_time_s
 from service.solvers.neighbours import nearest_neighbours
@@ -156,7 +157,7 @@ class _Search:
             queued[1:] = b"\x01" * self.n
             applied = 0
             while queue:
-                if clock() >= deadline:
+                if clock() >= deadline or cancelled():
                     return
                 u = queue.popleft()
                 queued[u] = 0
@@ -413,7 +414,7 @@ def pyvrp_setup_s(n_points: int) -> float:
 
 def pyvrp_worthwhile(instance: Instance, deadline: float) -> bool:
     """Enough time left to set PyVRP up and then search at least as long."""
-    return deadline - time.perf_counter() > 2.0 * pyvrp_setup_s(instance.n_points)
+    return deadline - time.perf_counter() > 2.0 * pyvrp_setup_s(instance.n_points) and not cancelled()
 
 
 def refine(

@@ -35,6 +35,7 @@ from pyvrp.PenaltyManager import PenaltyManager
 from pyvrp.search import LocalSearch, PerturbationManager
 from pyvrp.solve import SolveParams
 
+from service.cancellation import cancelled
 from service.core.evaluate import route_problems
 from service.core.instance import Instance
 from service.core.trips import (
@@ -93,7 +94,7 @@ class _Deadline:
             self.first_feasible_at = now
             if self.stop_at_first_feasible:
                 return True
-        return now >= self.deadline
+        return now >= self.deadline or cancelled()
 
 
 class _BestTrace(IteratedLocalSearchCallbacks):
