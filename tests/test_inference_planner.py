@@ -1,0 +1,165 @@
+"""RoutePlanner: budgets, explicit overrides, the out-of-range fallback and the decomposition."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import LIMITED_CHARGER, uniform_instance
+
+from service.api.convert import ParsedRequest, request_to_instance
+from service.api.schemas import RouteRequest
+from service.core import Instance, route_problems
+from service.core.evaluate import mission_time_s
+from service.core.trips import ordered_route
+from service.inference.onnx_policy import ModelLoadError
+from service.inference.planner import CostModel, PlanResult, RoutePlanner
+
+MODEL_DIR = Path(__file__).resolve().parents[1] / "checkpoints" / "policy"
+DECODING_KEYS = {"strategy", "width", "compute_ms", "budget_ms", "refined", "fallback", "fallback_reason"}
+
+
+@pytest.fixture(scope="module")
+def planner() -> RoutePlanner:
+    planner = RoutePlanner.load(MODEL_DIR, threads=1)
+    planner.warm_up()
+    return planner
+
+
+def parsed_of(instance: Instance) -> ParsedRequest:
+    return ParsedRequest(instance, [None] * instance.n_points, False, None)
+
+
+def request(n: int = 1, **fields) -> RouteRequest:
+    points = [{"x": 100.0 * (i + 1), "y": 0.0} for i in range(n)]
+    return RouteRequest.model_validate({"base": {"x": 0.0, "y": 0.0}, "points": points, **fields})
+
+
+def check(instance: Instance, result: PlanResult) -> None:
+    assert isinstance(result, PlanResult)
+    assert route_problems(instance, result.route) == []
+    best_order = mission_time_s(instance, ordered_route(instance, result.route))
+    assert mission_time_s(instance, result.route) == pytest.approx(best_order, rel=1e-12)
+    assert set(result.decoding) >= DECODING_KEYS
+    assert {"name", "version", "sha256"} <= set(result.model)
+
+
+def test_load_fails_loudly_without_a_model(tmp_path):
+    with pytest.raises(ModelLoadError):
+        RoutePlanner.load(tmp_path)
+
+
+def test_warm_up_calibrates_positive_costs(planner):
+    costs = planner.costs
+    assert costs.calibrated
+    assert costs.step_ms(1, 101) > 0 and costs.encoder_ms(1, 101) > 0
+    assert costs.step_ms(1280, 201) > costs.step_ms(1, 201)
+    assert costs.encoder_ms(8, 201) > costs.encoder_ms(1, 201)
+
+
+@pytest.mark.parametrize("budget_ms", [20.0, 80.0, 250.0])
+def test_auto_stays_near_its_budget(planner, budget_ms):
+    """Loose on purpose (CI is busy): the planner plans to finish inside the budget."""
+    instance = uniform_instance(100, 11)
+    start = time.perf_counter()
+    result = planner.plan(parsed_of(instance), None, budget_ms)
+    elapsed_ms = (time.perf_counter() - start) * 1000.0
+    check(instance, result)
+    assert elapsed_ms < budget_ms * 1.5 + 30.0
+    assert result.decoding["budget_ms"] == budget_ms
+    assert result.decoding["compute_ms"] <= elapsed_ms
+
+
+def test_a_budget_below_greedy_time_answers_with_clarke_wright(planner):
+    instance = uniform_instance(150, 12)
+    result = planner.plan(parsed_of(instance), None, 2.0)
+    check(instance, result)
+    assert result.decoding["fallback"] and "greedy" in result.decoding["fallback_reason"]
+
+
+@pytest.mark.parametrize("decoding", ["greedy", "sample", "beam", "multistart"])
+def test_explicit_strategy_runs_alone(planner, decoding):
+    instance = uniform_instance(30, 13, charger=LIMITED_CHARGER)
+    req = request(decoding=decoding, samples=8, beam_width=4, augment=False, seed=3)
+    result = planner.plan(parsed_of(instance), req, 5000.0)
+    check(instance, result)
+    assert result.decoding["strategy"] == decoding
+    assert not result.decoding["refined"] and not result.decoding["fallback"]
+    assert result.model == planner.model_info
+
+
+def test_explicit_strategy_with_refine(planner):
+    instance = uniform_instance(30, 14)
+    greedy = planner.plan(parsed_of(instance), request(decoding="greedy"), 5000.0)
+    refined = planner.plan(parsed_of(instance), request(decoding="greedy", refine=True), 300.0)
+    check(instance, refined)
+    assert refined.decoding["strategy"] == "greedy+refine" and refined.decoding["refined"]
+    assert mission_time_s(instance, refined.route) <= mission_time_s(instance, greedy.route) + 1e-6
+
+
+def test_explicit_widths_are_reported(planner):
+    instance = uniform_instance(20, 15)
+    sample = planner.plan(parsed_of(instance), request(decoding="sample", samples=24), 5000.0)
+    beam = planner.plan(parsed_of(instance), request(decoding="beam", beam_width=6), 5000.0)
+    assert sample.decoding["width"] == 24 and beam.decoding["width"] == 6
+
+
+def test_auto_without_refine_does_not_refine(planner):
+    instance = uniform_instance(40, 16)
+    result = planner.plan(parsed_of(instance), request(refine=False), 100.0)
+    check(instance, result)
+    assert not result.decoding["refined"]
+
+
+@pytest.mark.parametrize("n", [1, 2, 9])
+def test_too_few_points_fall_back_with_the_reason(planner, n):
+    instance = uniform_instance(n, 17)
+    result = planner.plan(parsed_of(instance), request(decoding="greedy"), 50.0)
+    check(instance, result)
+    assert result.decoding["fallback"] and "trained range" in result.decoding["fallback_reason"]
+    assert result.decoding["strategy"].startswith("clarke-wright")
+    assert result.model["name"].startswith("classical")
+
+
+def test_range_far_above_the_map_scale_falls_back(planner):
+    instance = uniform_instance(30, 18, half_width_m=300.0)  # R / s ~ 48
+    result = planner.plan(parsed_of(instance), None, 50.0)
+    check(instance, result)
+    assert result.decoding["fallback"] and "R/s" in result.decoding["fallback_reason"]
+
+
+def test_trained_range_comes_from_the_manifest(planner, monkeypatch):
+    monkeypatch.setitem(planner.policy.manifest, "trained_on", {"n_min": 50})
+    result = planner.plan(parsed_of(uniform_instance(30, 19)), None, 50.0)
+    assert result.decoding["fallback"]
+
+
+@pytest.mark.parametrize("decoding", ["auto", "greedy"])
+def test_above_the_trained_size_sectors_are_decoded_and_refined(planner, decoding):
+    instance = uniform_instance(320, 20)
+    result = planner.plan(parsed_of(instance), request(decoding=decoding), 400.0)
+    check(instance, result)
+    assert not result.decoding["fallback"]
+    assert result.decoding["sectors"] == 3
+
+
+def test_a_parsed_api_request_plans(planner):
+    req = RouteRequest.model_validate(
+        {
+            "base": {"x": 0.0, "y": 0.0},
+            "points": [
+                {"x": float(x), "y": float(y)}
+                for x, y in np.random.default_rng(0).uniform(-4e3, 4e3, (25, 2))
+            ],
+            "latency_budget_ms": 100,
+        }
+    )
+    parsed = request_to_instance(req)
+    check(parsed.instance, planner.plan(parsed, req, 100.0))
+
+
+def test_cost_model_predictions_grow_with_size():
+    costs = CostModel()
+    assert costs.greedy_ms(1, 201) > costs.greedy_ms(1, 101) > costs.greedy_ms(1, 21)

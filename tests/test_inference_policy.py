@@ -1,0 +1,92 @@
+"""OnnxPolicy: the manifest's sha256 guard, the interface check, and what encode/step return."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from service.inference.onnx_policy import ModelLoadError, OnnxPolicy
+
+MODEL_DIR = Path(__file__).resolve().parents[1] / "checkpoints" / "policy"
+
+
+@pytest.fixture(scope="module")
+def policy() -> OnnxPolicy:
+    return OnnxPolicy.load(MODEL_DIR, threads=1)
+
+
+@pytest.fixture
+def model_copy(tmp_path) -> Path:
+    out = tmp_path / "policy"
+    shutil.copytree(MODEL_DIR, out)
+    return out
+
+
+def test_loads_and_reports_name_version_and_combined_sha(policy):
+    info = policy.info
+    manifest = json.loads((MODEL_DIR / "manifest.json").read_text())
+    assert info["name"] == manifest["name"] and info["version"] == manifest["version"]
+    assert len(info["sha256"]) == 64
+    assert policy.digests["decoder.onnx"] == manifest["files"]["decoder.onnx"]["sha256"]
+
+
+def test_parent_directory_with_a_policy_folder_is_accepted():
+    assert OnnxPolicy.load(MODEL_DIR.parent).model_dir == MODEL_DIR
+
+
+def test_a_changed_byte_fails_loudly_naming_the_file(model_copy):
+    data = bytearray((model_copy / "decoder.onnx").read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    (model_copy / "decoder.onnx").write_bytes(bytes(data))
+    with pytest.raises(ModelLoadError, match=r"decoder\.onnx: sha256 .* does not match"):
+        OnnxPolicy.load(model_copy)
+
+
+def test_a_missing_file_fails_loudly(model_copy):
+    (model_copy / "encoder.onnx").unlink()
+    with pytest.raises(ModelLoadError, match=r"encoder\.onnx: missing"):
+        OnnxPolicy.load(model_copy)
+
+
+def test_a_missing_manifest_fails_loudly(model_copy):
+    (model_copy / "manifest.json").unlink()
+    with pytest.raises(ModelLoadError, match="no manifest.json"):
+        OnnxPolicy.load(model_copy)
+
+
+def test_a_manifest_without_checksums_fails(model_copy):
+    manifest = json.loads((model_copy / "manifest.json").read_text())
+    del manifest["files"]["encoder.onnx"]["sha256"]
+    (model_copy / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ModelLoadError, match="no sha256"):
+        OnnxPolicy.load(model_copy)
+
+
+def test_trained_range_defaults_when_the_manifest_has_none(policy):
+    assert policy.trained_on["n_min"] == 10 and policy.trained_on["n_max"] == 200
+    assert policy.trained_on["range_norm_min"] == 2.0 and policy.trained_on["range_norm_max"] == 30.0
+
+
+def test_encode_and_step_shapes_and_masking(policy):
+    rng = np.random.default_rng(0)
+    coords = np.vstack([[0.0, 0.0], rng.uniform(-1, 1, (9, 2))])
+    coords /= np.linalg.norm(coords, axis=1).max()
+    cache = policy.encode(coords, 3.0)
+    assert cache.node_embeddings.shape == (1, 10, 128)
+    assert cache.glimpse_key.shape == (1, 8, 10, 16)
+    rollouts = 5
+    mask = np.ones((1, rollouts, 10), dtype=bool)
+    mask[..., 0] = False
+    mask[0, 1, 3:] = False
+    log_probs = policy.step(cache, np.zeros((1, rollouts), np.int64), np.full((1, rollouts), 3.0), mask)
+    assert log_probs.shape == (1, rollouts, 10)
+    assert np.all(np.isneginf(log_probs[~mask]))
+    np.testing.assert_allclose(np.exp(log_probs).sum(axis=-1), 1.0, rtol=1e-5)
+    # the pre-bound stepper gives the same numbers
+    stepper = policy.stepper(cache, rollouts)
+    again = stepper(np.zeros(rollouts, np.int64), np.full(rollouts, 3.0), mask.reshape(rollouts, 10))
+    np.testing.assert_allclose(again, log_probs, rtol=1e-6)
