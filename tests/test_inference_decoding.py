@@ -157,3 +157,15 @@ def test_sector_batches_decode_every_point_once(policy, strategy):
     assert batch.groups == 4 and batch.padding.sum() == 4 * 58 - 230  # 58, 58, 57, 57 points
     decoded = strategy.decode(DecodeContext(policy, batch))
     assert_visits_every_point_once(instance, decoded.trips)
+
+
+def test_a_cancelled_request_stops_decoding_with_a_feasible_route(policy):
+    from service.cancellation import CancelToken, cancel_scope
+
+    instance = uniform_instance(60, 21)
+    token = CancelToken()
+    token.cancel("client went away")
+    with cancel_scope(token):
+        decoded = Sampling(64, seed=0).decode(DecodeContext(policy, RoutingBatch.whole(instance)))
+    assert decoded.truncated
+    assert_visits_every_point_once(instance, decoded.trips)

@@ -29,6 +29,7 @@ import numpy as np
 from service import __version__
 from service.api.convert import ParsedRequest
 from service.api.schemas import RouteRequest
+from service.cancellation import cancelled
 from service.core.evaluate import route_problems
 from service.core.instance import Instance
 from service.core.trips import order_trips, trips_to_route
@@ -342,7 +343,7 @@ class RoutePlanner:
         search = None
         if not best.truncated:
             search = self._choose_search(batch, search_ms, _longest_rollout_steps(best, batch))
-        if search is not None:
+        if search is not None and not cancelled():
             t0 = time.perf_counter()
             found = search.decode(context, t0 + search_ms / 1000.0)
             stages.append(_stage(_label(found), t0, instance, found.trips, found.mission_time_s))
