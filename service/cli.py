@@ -58,14 +58,30 @@ def cmd_solve(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
     from service.core.instance import InstanceError
+    from service.inference.onnx_policy import ModelLoadError
 
     try:
         payload = _read_request(args.request)
-        body = solve_request(payload, args.solver, args.time_limit_ms)
+        if args.solver == "model":
+            from service.inference.solve import solve_with_model
+
+            body = solve_with_model(
+                payload,
+                decoding=args.decoding,
+                budget_ms=args.time_limit_ms,
+                samples=args.samples,
+                beam_width=args.beam_width,
+                refine=args.refine,
+            )
+        else:
+            body = solve_request(payload, args.solver, args.time_limit_ms)
         content = render_output(args.format, payload, body)
     except (OSError, json.JSONDecodeError, ValidationError, InstanceError, ValueError) as err:
         print(_format_error(err).replace("\n", " "), file=sys.stderr)
         return 2
+    except ModelLoadError as err:
+        print(f"cannot use the model: {err}", file=sys.stderr)
+        return 3
     sys.stdout.write(content if content.endswith("\n") else content + "\n")
     return 0
 
@@ -137,8 +153,19 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     p_solve = sub.add_parser("solve", help="solve a request JSON (path or -) and print the response")
     p_solve.add_argument("request")
-    p_solve.add_argument("--solver", default="cw", choices=["cw", "ortools", "pyvrp"])
-    p_solve.add_argument("--time-limit-ms", type=float, default=None)
+    from service.inference.solve import model_available
+
+    p_solve.add_argument(
+        "--solver",
+        default="model" if model_available() else "cw",
+        choices=["model", "cw", "ortools", "pyvrp"],
+        help="model (the default when a checkpoint exists) or a classical solver",
+    )
+    p_solve.add_argument("--time-limit-ms", type=float, default=None, help="overrides latency_budget_ms")
+    p_solve.add_argument("--decoding", choices=["auto", "greedy", "sample", "beam", "multistart"])
+    p_solve.add_argument("--samples", type=int, default=None)
+    p_solve.add_argument("--beam-width", type=int, default=None)
+    p_solve.add_argument("--refine", action=argparse.BooleanOptionalAction, default=None)
     p_solve.add_argument(
         "--format",
         default="json",

@@ -24,6 +24,7 @@ from service.api.metrics import Metrics, strategy_label
 from service.api.planning import PlannerState, figures_finite, plan_checked, planner_budget_ms
 from service.api.schemas import ErrorBody, RouteRequest, RouteResponse
 from service.api.settings import Settings
+from service.cancellation import CancelToken, cancel_scope
 from service.core.instance import InstanceError
 
 log = logging.getLogger("uav_route.routes")
@@ -162,12 +163,62 @@ class RouteOutcome:
     strategy: str
 
 
+CLIENT_CLOSED = 499  # the client closed the connection before the answer (nginx's convention)
+
+
 def route_sync(
-    raw: bytes, fmt: str, state: PlannerState, settings: Settings, metrics: Metrics, started: float
+    raw: bytes,
+    fmt: str,
+    state: PlannerState,
+    settings: Settings,
+    metrics: Metrics,
+    started: float,
+    cancel: CancelToken | None = None,
 ) -> RouteOutcome:
-    """Everything CPU-bound for one request, run in one worker thread: parse, plan, check, render."""
-    with np.errstate(all="ignore"):  # extreme parameters are refused below, not warned about
+    """Everything CPU-bound for one request, run in one worker thread: parse, plan, check, render.
+
+    Runs inside `cancel`'s scope: the planner's loops stop soon after the client disconnects.
+    """
+    if cancel is not None and cancel.cancelled:  # gone while queued for a planning slot
+        raise _client_closed()
+    # extreme parameters are refused below, not warned about
+    with np.errstate(all="ignore"), cancel_scope(cancel):
         return _route(raw, fmt, state, settings, metrics, started)
+
+
+def _client_closed() -> ApiError:
+    return ApiError(CLIENT_CLOSED, "the client closed the connection before the answer", "client_closed")
+
+
+async def _cancel_on_disconnect(request: Request, cancel: CancelToken) -> None:
+    """Cancel the request's planning when the client disconnects (the body is already read)."""
+    while True:
+        message = await request.receive()
+        if message["type"] == "http.disconnect":
+            cancel.cancel("the client disconnected")
+            return
+        await anyio.sleep(0.01)  # not expected after the body; never spin
+
+
+async def plan_while_connected(request: Request, work, cancel: CancelToken) -> RouteOutcome:
+    """Run `work` in a worker thread (a planning slot) while watching for a disconnect."""
+    outcome: RouteOutcome | None = None
+    error: Exception | None = None
+    async with anyio.create_task_group() as group:
+        group.start_soon(_cancel_on_disconnect, request, cancel)
+        try:
+            outcome = await anyio.to_thread.run_sync(work, limiter=request.app.state.limiter)
+        except Exception as err:  # re-raised below, outside the task group (no ExceptionGroup)
+            error = err
+        finally:
+            group.cancel_scope.cancel()
+    if cancel.cancelled:
+        log.info("client disconnected from POST /route; its planning was cancelled")
+        raise _client_closed()
+    if error is not None:
+        raise error
+    assert outcome is not None
+    return outcome
 
 
 def _route(
@@ -259,8 +310,9 @@ async def post_route(
     settings: Settings = request.app.state.settings
     _check_content_type(request)
     raw = await _read_body(request, settings.max_body_bytes, settings.body_timeout_s)
-    work = partial(route_sync, raw, format, state, settings, request.app.state.metrics, started)
-    outcome = await anyio.to_thread.run_sync(work, limiter=request.app.state.limiter)
+    cancel = CancelToken()
+    work = partial(route_sync, raw, format, state, settings, request.app.state.metrics, started, cancel)
+    outcome = await plan_while_connected(request, work, cancel)
     request.state.strategy = outcome.strategy
     return Response(outcome.content, media_type=outcome.media_type)
 
