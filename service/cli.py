@@ -117,6 +117,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     """Run the HTTP service with uvicorn; one worker by default (scale with containers)."""
     import logging
     import os
+    import signal
     import tempfile
 
     import uvicorn
@@ -130,7 +131,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
     logging.basicConfig(
         level=settings.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s"
     )
-    common = {"host": settings.host, "port": settings.port, "log_level": settings.log_level}
+    common = {
+        "host": settings.host,
+        "port": settings.port,
+        "log_level": settings.log_level,
+        "timeout_graceful_shutdown": settings.shutdown_timeout_s,
+    }
+    # uvicorn finishes the in-flight requests on SIGTERM, then re-raises the signal; a graceful
+    # stop is a success, so the process exits 0 instead of dying from that re-raised signal.
+    signal.signal(signal.SIGTERM, lambda signum, frame: None)
     if settings.workers == 1:
         from service.api.app import create_app
 

@@ -28,6 +28,9 @@ class Settings(BaseSettings):
     max_points: int = Field(default=1000, ge=1, le=100_000)
     max_body_bytes: int = Field(default=1_048_576, ge=1024)
     body_timeout_s: float = Field(default=10.0, gt=0, le=600, description="408 when the body takes longer")
+    shutdown_timeout_s: float = Field(
+        default=25.0, gt=0, le=3600, description="on SIGTERM, how long in-flight requests may take to finish"
+    )
     api_key: SecretStr | None = None
     api_key_file: Path | None = None
     degraded_ok: bool = Field(
