@@ -209,7 +209,7 @@ class RoutePlanner:
         n = instance.n_points
         if n < trained["n_min"]:
             return (
-                f"{n} task points is below the policy's trained range "
+                f"n = {n} task points is below the policy's trained range "
                 f"[{trained['n_min']:g}, {trained['n_max']:g}]"
             )
         range_norm = instance.max_trip_distance_m / max(float(instance.depot_distance_m.max()), 1e-300)
