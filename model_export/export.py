@@ -168,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--name", default="uav-route-attention")
     parser.add_argument("--version", default="0")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--notes", default="", help="free text for the manifest: machine, wall time, caveats")
     args = parser.parse_args(argv)
     if args.untrained:
         torch.manual_seed(args.seed)
@@ -182,6 +183,10 @@ def main(argv: list[str] | None = None) -> int:
         "steps": state.get("step"),
         "epochs": state.get("epoch"),
         "train_time_s": state.get("elapsed_s"),
+        "data_seed": (state.get("config") or {}).get("seed"),
+        "validation_seed": (state.get("config") or {}).get("val_seed"),
+        "history": history,
+        "notes": args.notes,
     }
     manifest = export_policy(
         policy,
