@@ -128,8 +128,8 @@ def figures_finite(evaluation: RouteEvaluation) -> bool:
 
 def planner_budget_ms(budget_ms: float, elapsed_ms: float, n_points: int) -> float:
     """What the planner may spend: the request's budget less the time already gone (body, parsing,
-    queueing) and a reserve for the feasibility re-check and the response (~5 us a point)."""
-    reserve_ms = 1.0 + 0.005 * n_points
+    queueing) and a reserve for the feasibility re-check and the response (~12 us a point)."""
+    reserve_ms = 1.0 + 0.012 * n_points
     return max(1.0, budget_ms - elapsed_ms - reserve_ms)
 
 
