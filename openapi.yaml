@@ -36,7 +36,9 @@ paths:
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/RouteResponse'
+                oneOf:
+                - $ref: '#/components/schemas/RouteResponse'
+                - $ref: '#/components/schemas/QgcPlan'
             application/geo+json:
               schema:
                 type: object
@@ -115,9 +117,14 @@ paths:
           description: Successful Response
           content:
             application/json:
-              schema: {}
+              schema:
+                $ref: '#/components/schemas/Readiness'
         '503':
           description: 'Not ready: starting, or serving the classical fallback only'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Readiness'
   /metrics:
     get:
       summary: Prometheus metrics (text exposition format)
@@ -174,39 +181,42 @@ components:
     DecodingOut:
       properties:
         strategy:
-          type: string
           title: Strategy
+          type: string
         width:
           anyOf:
           - type: integer
           - type: 'null'
+          default: null
           title: Width
         compute_ms:
-          type: number
           title: Compute Ms
+          type: number
         budget_ms:
           anyOf:
           - type: number
           - type: 'null'
+          default: null
           title: Budget Ms
         refined:
-          type: boolean
+          default: false
           title: Refined
-          default: false
-        fallback:
           type: boolean
-          title: Fallback
+        fallback:
           default: false
+          title: Fallback
+          type: boolean
         fallback_reason:
           anyOf:
           - type: string
           - type: 'null'
+          default: null
           title: Fallback Reason
-      type: object
       required:
       - strategy
       - compute_ms
       title: DecodingOut
+      type: object
     ErrorBody:
       properties:
         error:
@@ -263,27 +273,26 @@ components:
     LegOut:
       properties:
         from:
-          type: integer
           title: From
-        to:
           type: integer
+        to:
           title: To
+          type: integer
         distance_m:
-          type: number
           title: Distance M
+          type: number
         flight_s:
-          type: number
           title: Flight S
+          type: number
         soc_depart:
-          type: number
           title: Soc Depart
+          type: number
         soc_arrive:
-          type: number
           title: Soc Arrive
-        harvested_j:
           type: number
+        harvested_j:
           title: Harvested J
-      type: object
+          type: number
       required:
       - from
       - to
@@ -293,24 +302,26 @@ components:
       - soc_arrive
       - harvested_j
       title: LegOut
+      type: object
     ModelOut:
       properties:
         name:
-          type: string
           title: Name
-        version:
           type: string
+        version:
           title: Version
+          type: string
         sha256:
           anyOf:
           - type: string
           - type: 'null'
+          default: null
           title: Sha256
-      type: object
       required:
       - name
       - version
       title: ModelOut
+      type: object
     Origin:
       additionalProperties: false
       description: WGS84 position of the base station of an x/y request (geographic exports only).
@@ -330,6 +341,77 @@ components:
       - lon
       title: Origin
       type: object
+    QgcPlan:
+      additionalProperties: true
+      description: 'A QGroundControl `.plan` file: the 200 body of `POST /route?format=plan`.'
+      properties:
+        fileType:
+          const: Plan
+          title: Filetype
+          type: string
+        version:
+          title: Version
+          type: integer
+        groundStation:
+          title: Groundstation
+          type: string
+        mission:
+          additionalProperties: true
+          title: Mission
+          type: object
+        geoFence:
+          additionalProperties: true
+          title: Geofence
+          type: object
+        rallyPoints:
+          additionalProperties: true
+          title: Rallypoints
+          type: object
+      required:
+      - fileType
+      - version
+      - groundStation
+      - mission
+      - geoFence
+      - rallyPoints
+      title: QgcPlan
+      type: object
+    Readiness:
+      properties:
+        status:
+          type: string
+          enum:
+          - ready
+          - not_ready
+          - starting
+          title: Status
+        planner:
+          anyOf:
+          - type: string
+            enum:
+            - learned
+            - classical
+          - type: 'null'
+          title: Planner
+        model:
+          anyOf:
+          - additionalProperties: true
+            type: object
+          - type: 'null'
+          title: Model
+        reason:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Reason
+      type: object
+      required:
+      - status
+      - planner
+      - model
+      - reason
+      title: Readiness
+      description: 'GET /readyz: 200 with the learned model loaded and warmed up, else 503 and the reason.'
     RouteRequest:
       additionalProperties: false
       properties:
@@ -434,36 +516,36 @@ components:
         route:
           items:
             type: integer
-          type: array
           title: Route
+          type: array
         trips:
           items:
             $ref: '#/components/schemas/TripOut'
-          type: array
           title: Trips
+          type: array
         legs:
           items:
             $ref: '#/components/schemas/LegOut'
-          type: array
           title: Legs
+          type: array
         mission_time_s:
-          type: number
           title: Mission Time S
+          type: number
         flight_time_s:
-          type: number
           title: Flight Time S
+          type: number
         hover_charge_time_s:
-          type: number
           title: Hover Charge Time S
+          type: number
         final_recharge_s:
-          type: number
           title: Final Recharge S
+          type: number
         distance_m:
-          type: number
           title: Distance M
-        max_trip_distance_m:
           type: number
+        max_trip_distance_m:
           title: Max Trip Distance M
+          type: number
         decoding:
           $ref: '#/components/schemas/DecodingOut'
         model:
@@ -476,6 +558,7 @@ components:
               - type: 'null'
             type: array
           - type: 'null'
+          default: null
           title: Point Ids
         coordinates:
           anyOf:
@@ -485,14 +568,15 @@ components:
               type: object
             type: array
           - type: 'null'
+          default: null
           title: Coordinates
         geojson:
           anyOf:
           - additionalProperties: true
             type: object
           - type: 'null'
+          default: null
           title: Geojson
-      type: object
       required:
       - route
       - trips
@@ -506,26 +590,26 @@ components:
       - decoding
       - model
       title: RouteResponse
+      type: object
     TripOut:
       properties:
         points:
           items:
             type: integer
-          type: array
           title: Points
+          type: array
         distance_m:
-          type: number
           title: Distance M
+          type: number
         flight_s:
-          type: number
           title: Flight S
+          type: number
         soc_at_return:
-          type: number
           title: Soc At Return
-        hover_charge_s:
           type: number
+        hover_charge_s:
           title: Hover Charge S
-      type: object
+          type: number
       required:
       - points
       - distance_m
@@ -533,6 +617,7 @@ components:
       - soc_at_return
       - hover_charge_s
       title: TripOut
+      type: object
     UavSpec:
       additionalProperties: false
       description: UAV parameters; every field defaults to PROBLEM.md section 2.

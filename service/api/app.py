@@ -20,7 +20,7 @@ from service.api.errors import install_handlers
 from service.api.metrics import Metrics, RouteMetricsMiddleware
 from service.api.planning import load_planner
 from service.api.routes import router
-from service.api.schemas import RouteRequest
+from service.api.schemas import QgcPlan, RouteRequest, RouteResponse
 from service.api.settings import Settings
 from service.api.web import router as web_router
 
@@ -36,7 +36,8 @@ Every refusal is a JSON `ErrorBody` naming the field and the point indices.
 
 
 def build_openapi(app: FastAPI) -> dict[str, Any]:
-    """FastAPI's schema plus RouteRequest, whose body the handler parses itself (strict JSON)."""
+    """FastAPI's schema plus RouteRequest, whose body the handler parses itself (strict JSON), and
+    the /route 200 bodies (RouteResponse or QgcPlan), which the handler renders itself."""
     if app.openapi_schema:
         return app.openapi_schema
     schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
@@ -44,6 +45,12 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
     request_schema = RouteRequest.model_json_schema(ref_template="#/components/schemas/{model}")
     components.update(request_schema.pop("$defs", {}))
     components["RouteRequest"] = request_schema
+    for model in (RouteResponse, QgcPlan):  # the 200 bodies of /route (a oneOf: json or plan)
+        response_schema = model.model_json_schema(
+            ref_template="#/components/schemas/{model}", mode="serialization"
+        )
+        components.update(response_schema.pop("$defs", {}))
+        components[model.__name__] = response_schema
     schema["components"]["schemas"] = dict(sorted(components.items()))
     app.openapi_schema = schema
     return schema

@@ -22,7 +22,7 @@ from service.api.convert import ParsedRequest, build_response, request_to_instan
 from service.api.errors import ApiError, from_instance_error, from_validation_error
 from service.api.metrics import Metrics, strategy_label
 from service.api.planning import PlannerState, figures_finite, plan_checked, planner_budget_ms
-from service.api.schemas import ErrorBody, RouteRequest, RouteResponse
+from service.api.schemas import ErrorBody, Readiness, RouteRequest
 from service.api.settings import Settings
 from service.cancellation import CancelToken, cancel_scope
 from service.core.instance import InstanceError
@@ -287,11 +287,17 @@ ROUTE_REQUEST_BODY = {
         200: {
             "description": "A feasible route; `format` picks the representation",
             "content": {
-                "application/json": {"schema": {"$ref": "#/components/schemas/RouteResponse"}},
+                "application/json": {  # the route (format=json), or a QGroundControl plan (format=plan)
+                    "schema": {
+                        "oneOf": [
+                            {"$ref": "#/components/schemas/RouteResponse"},
+                            {"$ref": "#/components/schemas/QgcPlan"},
+                        ]
+                    }
+                },
                 "application/geo+json": {"schema": {"type": "object"}},
                 "text/plain": {"schema": {"type": "string"}},
             },
-            "model": RouteResponse,
         },
         **ERROR_RESPONSES,
     },
@@ -325,7 +331,13 @@ async def healthz() -> dict[str, str]:
 @router.get(
     "/readyz",
     summary="Readiness: the learned model is loaded and warmed up",
-    responses={503: {"description": "Not ready: starting, or serving the classical fallback only"}},
+    responses={
+        200: {"model": Readiness},
+        503: {
+            "model": Readiness,
+            "description": "Not ready: starting, or serving the classical fallback only",
+        },
+    },
 )
 async def readyz(request: Request) -> JSONResponse:
     state: PlannerState | None = getattr(request.app.state, "planner", None)

@@ -163,3 +163,25 @@ class ErrorBody(BaseModel):
     field: str | None = None
     point_indices: list[int] = Field(default_factory=list)
     details: list[dict[str, Any]] | None = None
+
+
+class QgcPlan(BaseModel):
+    """A QGroundControl `.plan` file: the 200 body of `POST /route?format=plan`."""
+
+    model_config = ConfigDict(extra="allow")
+
+    fileType: Literal["Plan"]  # QGroundControl's field names
+    version: int
+    groundStation: str
+    mission: dict[str, Any]
+    geoFence: dict[str, Any]
+    rallyPoints: dict[str, Any]
+
+
+class Readiness(BaseModel):
+    """GET /readyz: 200 with the learned model loaded and warmed up, else 503 and the reason."""
+
+    status: Literal["ready", "not_ready", "starting"]
+    planner: Literal["learned", "classical"] | None
+    model: dict[str, Any] | None
+    reason: str | None
