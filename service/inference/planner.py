@@ -2,10 +2,13 @@
 
 `RoutePlanner.plan` always returns a feasible route, ordered for mission time:
 
-- `decoding="auto"`: greedy first (one batched pass), then the largest search the
-  calibrated cost model says fits half of what is left (multistart over the 8 symmetric
-  transforms, multistart without them, or sampling), then local search (`refine`) to the
-  deadline. Below the predicted greedy time, Clarke-Wright + refine answers instead.
+- `decoding="auto"`: greedy first (one batched pass) and Clarke-Wright (~1 ms per 50
+  points) as a second start; when greedy is within `search_if_within` of it, the largest
+  policy search the calibrated cost model says fits half of what is left (multistart
+  over the 8 symmetric transforms, multistart without them, or sampling); then local
+  search (`refine`) from the best start to the deadline. When the predicted greedy time
+  does not fit `max_greedy_share` of the budget (all of it without refinement),
+  Clarke-Wright + refine answers instead (`fallback: true`, with the reason).
 - An explicit strategy runs alone (no local search unless `refine` is true), still
   bounded by the budget (anytime: the best found so far, `truncated` when cut short).
 - Outside the trained range (n below it, R/s outside it) Clarke-Wright + refine answers
@@ -111,6 +114,8 @@ class PlannerSettings:
     refine_ms_per_point: float = 5.0
     refine_overrun_ms: float = 3.5  # refine (PyVRP's last iteration) ends up to ~3 ms past its deadline
     classical_candidate: bool = True  # auto also scores Clarke-Wright and refines the better start
+    search_if_within: float = 0.10  # search only when greedy is within this of Clarke-Wright
+    max_greedy_share: float = 0.5  # with refinement, greedy must fit this share of the budget
 
     def __post_init__(self):
         if self.safety < 1.0:
@@ -149,6 +154,10 @@ def _stage(name: str, t0: float, instance: Instance, trips, mission_s: float | N
     if mission_s is None:
         mission_s = route_mission_time_s(instance, trips_to_route(trips))
     return {"name": name, "ms": round(ms, 3), "mission_time_s": mission_s}
+
+
+def _left_ms(deadline: float) -> float:
+    return (deadline - time.perf_counter()) * 1000.0
 
 
 def _label(decoded: Decoded) -> str:
@@ -227,13 +236,16 @@ class RoutePlanner:
         size = min(self.settings.sector_points, int(trained["n_max"]))
         return RoutingBatch.sectors(instance, size, range_norm_max=trained["range_norm_max"])
 
+    def _deadline(self, start: float, instance: Instance, budget_ms: float) -> float:
+        settings = self.settings
+        reserve_ms = settings.reserve_ms + settings.reserve_ms_per_point * instance.n_points
+        return start + max(0.0, budget_ms - reserve_ms) / 1000.0
+
     def plan(self, parsed: ParsedRequest, request: RouteRequest | None, budget_ms: float) -> PlanResult:
         """A feasible ordered route within `budget_ms` of compute (see the module docstring)."""
         start = time.perf_counter()
         instance = parsed.instance
-        settings = self.settings
-        reserve_ms = settings.reserve_ms + settings.reserve_ms_per_point * instance.n_points
-        deadline = start + max(0.0, budget_ms - reserve_ms) / 1000.0
+        deadline = self._deadline(start, instance, budget_ms)
         mode = request.decoding if request is not None else "auto"
         refine_wanted = request.refine if request is not None else None
 
@@ -248,6 +260,20 @@ class RoutePlanner:
                     outcome = self._explicit(instance, request, deadline)
             except DecodingError as err:
                 outcome = self._classical(instance, deadline, refine_wanted is not False, str(err))
+        return self._result(instance, outcome, start, budget_ms, mode)
+
+    def plan_classical(
+        self, parsed: ParsedRequest, budget_ms: float, refine: bool = True, reason: str = "requested"
+    ) -> PlanResult:
+        """Clarke-Wright (+ refine) through the same deadline and result path (benchmarks, tests)."""
+        start = time.perf_counter()
+        instance = parsed.instance
+        outcome = self._classical(instance, self._deadline(start, instance, budget_ms), refine, reason)
+        return self._result(instance, outcome, start, budget_ms, "classical")
+
+    def _result(
+        self, instance: Instance, outcome: _Outcome, start: float, budget_ms: float, mode: str
+    ) -> PlanResult:
         trips = order_trips(instance, outcome.trips)
         route = trips_to_route(trips)
         problems = route_problems(instance, route)
@@ -327,10 +353,12 @@ class RoutePlanner:
         refine = refine_wanted is not False and self._refine is not None
         available_ms = (deadline - start) * 1000.0
         greedy_ms = costs.greedy_ms(groups, nodes) * settings.safety
-        if greedy_ms > available_ms:
+        share = settings.max_greedy_share if refine else 1.0
+        if greedy_ms > available_ms * share:
             reason = (
                 f"the budget ({available_ms:.1f} ms to plan) is below the policy's predicted greedy "
                 f"time ({greedy_ms:.1f} ms)"
+                + (f" / {share:g} (the rest is for refinement)" if share < 1.0 else "")
             )
             return self._classical(instance, deadline, refine, reason)
         stages = []
@@ -338,10 +366,21 @@ class RoutePlanner:
         context = DecodeContext(self.policy, batch)
         best = Greedy().decode(context, deadline)
         stages.append(_stage("greedy", t0, instance, best.trips, best.mission_time_s))
-        left_ms = (deadline - time.perf_counter()) * 1000.0
-        search_ms = left_ms * (settings.search_share if refine else 1.0)
+        outcome = _from_decoded(best, batch)
+        # Clarke-Wright costs ~1 ms per 50 points: score it too, refine the better start
+        classical_s = math.inf
+        if settings.classical_candidate and costs.cw_ms(instance.n_points) * settings.safety < _left_ms(
+            deadline
+        ):
+            t0 = time.perf_counter()
+            cw_trips = clarke_wright_trips(instance)
+            stages.append(_stage("clarke-wright", t0, instance, cw_trips))
+            classical_s = stages[-1]["mission_time_s"]
+        # a policy search only pays when greedy is already close to the classical start
+        promising = best.mission_time_s <= classical_s * (1.0 + settings.search_if_within)
+        search_ms = _left_ms(deadline) * (settings.search_share if refine else 1.0)
         search = None
-        if not best.truncated:
+        if not best.truncated and promising:
             search = self._choose_search(batch, search_ms, _longest_rollout_steps(best, batch))
         if search is not None and not cancelled():
             t0 = time.perf_counter()
@@ -349,17 +388,9 @@ class RoutePlanner:
             stages.append(_stage(_label(found), t0, instance, found.trips, found.mission_time_s))
             if found.mission_time_s < best.mission_time_s:
                 best = found
-        outcome = _from_decoded(best, batch)
-        if (
-            settings.classical_candidate
-            and costs.cw_ms(instance.n_points) * settings.safety < (deadline - time.perf_counter()) * 1000.0
-        ):
-            t0 = time.perf_counter()
-            cw_trips = clarke_wright_trips(instance)
-            cw = _stage("clarke-wright", t0, instance, cw_trips)
-            stages.append(cw)
-            if cw["mission_time_s"] < best.mission_time_s:
-                outcome = _Outcome(cw_trips, "clarke-wright", None, extra=outcome.extra)
+                outcome = _from_decoded(best, batch)
+        if classical_s < best.mission_time_s:
+            outcome = _Outcome(cw_trips, "clarke-wright", None, extra=outcome.extra)
         outcome.stages = stages
         if refine:
             outcome = self._refined(instance, outcome, deadline)
