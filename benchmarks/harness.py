@@ -13,7 +13,7 @@ import math
 import statistics
 import sys
 import time
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 
@@ -139,6 +139,7 @@ class Summary:
     max_wall_ms: float
     mean_trips: float | None
     fallbacks: int
+    strategies: str  # what the planner reported it ran, with counts
 
 
 def summarise(rows: list[Row], method_order: list[str] | None = None) -> list[Summary]:
@@ -169,6 +170,10 @@ def summarise(rows: list[Row], method_order: list[str] | None = None) -> list[Su
                 max_wall_ms=float(walls.max()),
                 mean_trips=statistics.fmean(r.trips for r in solved) if solved else None,
                 fallbacks=sum(r.fallback for r in members),
+                strategies=", ".join(
+                    f"{name} x{count}"
+                    for name, count in Counter(r.strategy or "?" for r in members).most_common()
+                ),
             )
         )
     out.sort(key=lambda s: (s.preset, s.n, s.set_name != "all", s.set_name, order.get(s.method, 10**6)))
