@@ -44,6 +44,7 @@ class Row:
     wall_ms: float
     trips: int | None
     range_norm: float
+    cpu_ms: float | None = None
     strategy: str | None = None
     fallback: bool = False
     note: str | None = None
@@ -82,6 +83,7 @@ def run_methods(
                 solved=outcome.route is not None,
                 mission_time_s=None,
                 wall_ms=outcome.wall_s * 1000.0,
+                cpu_ms=None if outcome.cpu_s is None else outcome.cpu_s * 1000.0,
                 trips=None,
                 range_norm=bench.range_norm,
                 strategy=outcome.strategy,
@@ -137,6 +139,7 @@ class Summary:
     mean_wall_ms: float
     p95_wall_ms: float
     max_wall_ms: float
+    mean_cpu_ms: float | None
     mean_trips: float | None
     fallbacks: int
     strategies: str  # what the planner reported it ran, with counts
@@ -168,6 +171,9 @@ def summarise(rows: list[Row], method_order: list[str] | None = None) -> list[Su
                 mean_wall_ms=float(walls.mean()),
                 p95_wall_ms=float(np.percentile(walls, 95)),
                 max_wall_ms=float(walls.max()),
+                mean_cpu_ms=statistics.fmean(r.cpu_ms for r in members)
+                if all(r.cpu_ms is not None for r in members)
+                else None,
                 mean_trips=statistics.fmean(r.trips for r in solved) if solved else None,
                 fallbacks=sum(r.fallback for r in members),
                 strategies=", ".join(

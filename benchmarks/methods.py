@@ -54,6 +54,7 @@ class Outcome:
     strategy: str | None = None  # what the planner says it ran
     fallback: bool = False
     note: str | None = None
+    cpu_s: float | None = None  # this process's CPU time over the call (all its threads)
 
 
 def build_methods(
@@ -91,9 +92,8 @@ class Runner:
 
     def load_planner(self):
         if self._planner is None:
-            from service.inference.planner import RoutePlanner
-
             from service.api.planning import resolve_model_dir
+            from service.inference.planner import RoutePlanner
 
             planner = RoutePlanner.load(resolve_model_dir(Path(self.model_dir)), self.threads)
             planner.warm_up()
@@ -149,9 +149,13 @@ class Runner:
         return parsed
 
     def run(self, method: Method, bench: BenchInstance) -> Outcome:
+        cpu_start = time.process_time()
         if method.is_policy:
-            return self._run_policy(method, bench)
-        return self._run_classical(method, bench)
+            outcome = self._run_policy(method, bench)
+        else:
+            outcome = self._run_classical(method, bench)
+        outcome.cpu_s = time.process_time() - cpu_start
+        return outcome
 
     def _run_policy(self, method: Method, bench: BenchInstance) -> Outcome:
         from service.api.schemas import RouteRequest
