@@ -105,6 +105,7 @@ class PlannerSettings:
     safety: float = 1.3  # predictions are multiplied by this before they are trusted
     reserve_ms: float = 1.0  # ordering, checking and building the result
     reserve_ms_per_point: float = 0.004
+    reserve_share: float = 0.03  # of the budget: scheduling jitter and the last iteration's overrun
     search_share: float = 0.5  # of the time left after greedy, when refinement follows
     max_samples: int = 1280
     min_samples: int = 16
@@ -239,6 +240,7 @@ class RoutePlanner:
     def _deadline(self, start: float, instance: Instance, budget_ms: float) -> float:
         settings = self.settings
         reserve_ms = settings.reserve_ms + settings.reserve_ms_per_point * instance.n_points
+        reserve_ms += settings.reserve_share * budget_ms
         return start + max(0.0, budget_ms - reserve_ms) / 1000.0
 
     def plan(self, parsed: ParsedRequest, request: RouteRequest | None, budget_ms: float) -> PlanResult:
