@@ -46,7 +46,8 @@ paths:
               schema:
                 type: string
         '400':
-          description: Malformed JSON, or an output format this build cannot render
+          description: Malformed JSON, or an output format this build cannot render (or that needs a missing
+            field)
           content:
             application/json:
               schema:

@@ -493,7 +493,7 @@ def test_real_formats(client, fmt):
 def test_geographic_format_of_an_xy_request_needs_origin(client):
     pytest.importorskip("service.formats")
     response = client.post("/route?format=geojson", json=example())
-    assert response.status_code == 422
+    assert response.status_code == 400
     assert response.json()["field"] == "origin"
 
 

@@ -38,7 +38,7 @@ FORMAT_MEDIA_TYPES = {
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorBody, "description": text}
     for code, text in {
-        400: "Malformed JSON, or an output format this build cannot render",
+        400: "Malformed JSON, or an output format this build cannot render (or that needs a missing field)",
         401: "API key missing or wrong (only when the server has one configured)",
         408: "The request body did not arrive in time",
         413: "Request body larger than the configured limit",
@@ -133,7 +133,8 @@ async def _read_limited(request: Request, limit: int) -> bytes:
 
 
 def _render(fmt: str, body: dict[str, Any], parsed: ParsedRequest) -> tuple[bytes, str]:
-    """service.formats.render, imported lazily: 400 when unavailable, 422 naming the field it lacks."""
+    """service.formats.render, imported lazily: 400 when unavailable or when the request lacks what
+    the format needs (e.g. `origin` for a geographic export of an x/y request; `field` names it)."""
     field = "format" if fmt != "json" else "include_geojson"
     try:
         from service.formats import render
@@ -146,7 +147,7 @@ def _render(fmt: str, body: dict[str, Any], parsed: ParsedRequest) -> tuple[byte
     except (ValueError, LookupError, NotImplementedError) as err:
         at_fault = getattr(err, "field", None)
         if at_fault and at_fault != "format":
-            raise ApiError(422, f"{at_fault}: {err} (format={fmt})", "format_input", at_fault) from None
+            raise ApiError(400, f"{at_fault}: {err} (format={fmt})", "format_input", at_fault) from None
         raise ApiError(400, f"cannot render format {fmt!r}: {err}", "format_unavailable", field) from None
     if isinstance(content, (dict, list)):
         text: str | bytes = json.dumps(content, allow_nan=False)
