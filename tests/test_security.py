@@ -53,14 +53,15 @@ def test_the_key_is_compared_in_constant_time(monkeypatch):
     real = routes.hmac.compare_digest
 
     def spy(a, b):
-        calls.append((type(a), type(b)))
+        calls.append((type(a), type(b), len(a), len(b)))
         return real(a, b)
 
     monkeypatch.setattr(routes.hmac, "compare_digest", spy)
     with TestClient(create_app(Settings(degraded_ok=True, api_key="the-key"))) as client:
         for token in ("the-key", "the-kez", "x", "the-key-and-more"):
             client.post("/route", json=example(), headers={"Authorization": f"Bearer {token}"})
-    assert len(calls) == 4 and all(kinds == (bytes, bytes) for kinds in calls)
+    # bytes of one fixed length (digests): the time taken says nothing about the key's length
+    assert calls == [(bytes, bytes, 32, 32)] * 4
 
 
 def test_the_key_guards_the_body_parser(monkeypatch):

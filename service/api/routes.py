@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 import json
 import logging
@@ -73,7 +74,9 @@ async def require_api_key(
     if expected is None:
         return
     supplied = credentials.credentials.encode("utf-8") if credentials is not None else b""
-    if credentials is None or not hmac.compare_digest(supplied, expected):
+    # equal-length digests: the comparison's time does not depend on the key's length either
+    digests = (hashlib.sha256(supplied).digest(), hashlib.sha256(expected).digest())
+    if credentials is None or not hmac.compare_digest(*digests):
         raise ApiError(
             401,
             "a valid API key is required: send the header `Authorization: Bearer <key>`",
