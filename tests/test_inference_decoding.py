@@ -169,3 +169,17 @@ def test_a_cancelled_request_stops_decoding_with_a_feasible_route(policy):
         decoded = Sampling(64, seed=0).decode(DecodeContext(policy, RoutingBatch.whole(instance)))
     assert decoded.truncated
     assert_visits_every_point_once(instance, decoded.trips)
+
+
+@pytest.mark.parametrize("name", ["n20", "tight", "limited"])
+def test_the_single_rollout_fast_path_matches_the_batched_loop(policy, name):
+    from service.inference.decoding import greedy_choice, run_rollouts
+
+    instance = INSTANCES[name]()
+    context = DecodeContext(policy, RoutingBatch.whole(instance))
+    cache, group = context.cache(1), np.zeros(1, dtype=np.int64)
+    fast, _ = run_rollouts(context, cache, group, 1, greedy_choice, float("inf"))
+    batched, _ = run_rollouts(context, cache, group, 1, lambda lp, m: greedy_choice(lp, m), float("inf"))
+    np.testing.assert_array_equal(fast.steps_array(), batched.steps_array())
+    for field in ("current", "remaining", "visited", "n_visited", "length"):
+        np.testing.assert_array_equal(getattr(fast.state, field), getattr(batched.state, field))

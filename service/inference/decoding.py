@@ -75,13 +75,24 @@ class Decoded:
     mission_time_s: float  # after ordering the trips
 
     @classmethod
-    def build(cls, instance: Instance, trips, strategy: str, width: int, rollouts: int, truncated: bool):
+    def build(
+        cls,
+        instance: Instance,
+        trips,
+        strategy: str,
+        width: int,
+        rollouts: int,
+        truncated: bool,
+        mission_time_s: float | None = None,
+    ):
         trips = [list(map(int, t)) for t in trips if len(t)]
         route = trips_to_route(trips)
         problems = route_problems(instance, route)
         if problems:
             raise DecodingError(f"{strategy} decoded an infeasible route: {'; '.join(problems)}")
-        return cls(trips, strategy, width, rollouts, truncated, route_mission_time_s(instance, route))
+        if mission_time_s is None:
+            mission_time_s = route_mission_time_s(instance, route)
+        return cls(trips, strategy, width, rollouts, truncated, mission_time_s)
 
 
 class DecodingStrategy(Protocol):
@@ -342,6 +353,9 @@ def run_rollouts(
 ) -> tuple[_Run, bool]:
     """Step `rollouts` rollouts per cache row until all finish (True) or the deadline (False)."""
     batch = context.batch
+    single = batch.groups == 1 and rollouts == 1 and len(cache_group) == 1 and first_nodes is None
+    if single and choose is greedy_choice:
+        return _single_greedy(context, cache, deadline)
     group_of_row = np.repeat(cache_group, rollouts)
     live = _Rollouts(initial_state(batch, group_of_row))
     steps: list[np.ndarray] = []
@@ -370,6 +384,76 @@ def run_rollouts(
         live.update(selected)
         steps.append(selected)
     return _Run(live.state, steps, group_of_row), done
+
+
+def _single_greedy(context: DecodeContext, cache: EncoderCache, deadline: float) -> tuple[_Run, bool]:
+    """One greedy rollout (the latency-critical request): `_Rollouts`' rules on Python scalars.
+
+    The same floating-point operations as the batched path, so the same route (tested).
+    """
+    batch = context.batch
+    start = initial_state(batch, np.zeros(1, dtype=np.int64))
+    distance = batch.distance_m[0]
+    depot = distance[0]
+    unvisited = ~start.visited[0]
+    max_trip = float(start.max_trip[0])
+    slack = float(start.max_trip[0] * MASK_RTOL)
+    points = start.n_points
+    n_visited, current, remaining, length = int(start.n_visited[0]), 0, max_trip, 0.0
+    inv_scale = float(1.0 / batch.scale_m[0])
+    stepper = context.policy.stepper(cache, 1)
+    mask, last_node, remaining_in = (
+        stepper.mask.reshape(-1),
+        stepper.last_node.reshape(-1),
+        stepper.remaining.reshape(-1),
+    )
+    reach = np.empty(len(depot))
+    steps: list[int] = []
+    clock = _Clock(deadline)
+    done = True
+    while current != 0 or n_visited < points:
+        if not clock.may_step():
+            done = False
+            break
+        np.add(distance[current], depot, out=reach)
+        np.less_equal(reach, remaining + slack, out=mask)
+        mask &= unvisited
+        mask[0] = current != 0 or n_visited >= points
+        moves = np.count_nonzero(mask)
+        if moves == 0:
+            raise DecodingError("a rollout has no feasible move (a point is at the very edge of the range)")
+        if moves == 1:
+            node = int(mask.argmax())
+        else:
+            last_node[0] = current
+            remaining_in[0] = remaining * inv_scale
+            node = int(stepper.run().argmax())
+        step = float(distance[current, node])
+        if node == 0:
+            remaining = max_trip
+        else:
+            remaining = remaining - step
+            if unvisited[node]:
+                n_visited += 1
+                unvisited[node] = False
+        length += step
+        current = node
+        steps.append(node)
+    visited = ~unvisited
+    visited[0] = False
+    state = MatrixState(
+        coords=start.coords,
+        depot_distance=start.depot_distance,
+        max_trip=start.max_trip,
+        current=np.array([current], dtype=np.int64),
+        remaining=np.array([remaining]),
+        visited=visited[None],
+        n_visited=np.array([n_visited], dtype=np.int64),
+        length=np.array([length]),
+        distance=start.distance,
+        group=start.group,
+    )
+    return _Run(state, list(np.asarray(steps, dtype=np.int64).reshape(-1, 1)), start.group), done
 
 
 def greedy_choice(log_probs: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -532,7 +616,8 @@ def _finish(
         rows = most_advanced_rows(run, batch.groups)
         best.offer(batch, run.group_of_row[rows], salvage(run, rows))
         truncated = True
-    return Decoded.build(batch.instance, best.trips(batch), name, width, best.rollouts, truncated)
+    known = float(best.cost[0]) if batch.groups == 1 else None  # the ordered mission time already
+    return Decoded.build(batch.instance, best.trips(batch), name, width, best.rollouts, truncated, known)
 
 
 # --------------------------------------------------------------------------- strategies
