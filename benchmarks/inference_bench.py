@@ -22,7 +22,6 @@ time left) against Clarke-Wright + refine and `auto`.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
@@ -199,12 +198,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 200])
     parser.add_argument("--decomposition-sizes", type=int, nargs="+", default=[500, 1000])
     parser.add_argument("--decomposition-budgets", type=float, nargs="+", default=[100.0, 300.0])
+    parser.add_argument("--model-dir", type=Path, default=MODEL_DIR)
     parser.add_argument("--skip", nargs="*", default=[], choices=["decoding", "quality", "decomposition"])
     args = parser.parse_args(argv)
     preset = LIMITED_CHARGER if args.preset == "limited" else None
 
-    manifest = json.loads((MODEL_DIR / "manifest.json").read_text())
-    planner = RoutePlanner.load(MODEL_DIR, threads=1)
+    planner = RoutePlanner.load(args.model_dir, threads=1)
+    manifest = planner.policy.manifest
     costs = planner.warm_up()
     load = " ".join(f"{x:.2f}" for x in np.loadtxt("/proc/loadavg", usecols=(0, 1, 2)))
     print(f"model {manifest['name']} version {manifest['version']}; preset {args.preset}; load avg {load}")
