@@ -339,7 +339,7 @@ class _Clock:
     def may_step(self) -> bool:
         now = time.perf_counter()
         self.step_s, self.last = now - self.last, now
-        return now + self.step_s <= self.deadline and not cancelled() and not cancelled()
+        return now + self.step_s <= self.deadline and not cancelled()
 
 
 def run_rollouts(
