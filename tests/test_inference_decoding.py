@@ -33,9 +33,9 @@ def policy() -> OnnxPolicy:
 
 
 def tight_instance(n: int = 30, seed: int = 3) -> Instance:
-    """Points 3-5 km out with R = 10.5 km: one or two points per trip."""
+    """Points 4.5-5 km out with R = 10.5 km: at most 1.5 km per trip between points."""
     rng = np.random.default_rng(seed)
-    radius = rng.uniform(3000.0, 5000.0, n)
+    radius = rng.uniform(4500.0, 5000.0, n)
     angle = rng.uniform(0, 2 * np.pi, n)
     uav = UavParams(battery_wh=43.8 * 10_500.0 / 20_188.7)
     return Instance.build([0.0, 0.0], np.c_[radius * np.cos(angle), radius * np.sin(angle)], uav=uav)
@@ -72,7 +72,8 @@ def test_every_strategy_returns_a_feasible_route(policy, name, strategy):
 def test_the_tight_range_needs_many_trips(policy):
     instance = tight_instance()
     decoded = Greedy().decode(DecodeContext(policy, RoutingBatch.whole(instance)))
-    assert len(decoded.trips) >= instance.n_points // 2
+    # a trip spends >= 9 km on its first and last legs, so its points lie within 1.5 km
+    assert len(decoded.trips) >= 6
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

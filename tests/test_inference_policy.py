@@ -66,9 +66,11 @@ def test_a_manifest_without_checksums_fails(model_copy):
         OnnxPolicy.load(model_copy)
 
 
-def test_trained_range_defaults_when_the_manifest_has_none(policy):
-    assert policy.trained_on["n_min"] == 10 and policy.trained_on["n_max"] == 200
-    assert policy.trained_on["range_norm_min"] == 2.0 and policy.trained_on["range_norm_max"] == 30.0
+def test_trained_range_comes_from_the_manifest_with_defaults(policy, monkeypatch):
+    monkeypatch.setitem(policy.manifest, "trained_on", {"n_max": 120})
+    assert policy.trained_on == {"n_min": 10, "n_max": 120, "range_norm_min": 2.0, "range_norm_max": 30.0}
+    monkeypatch.delitem(policy.manifest, "trained_on")
+    assert policy.trained_on == {"n_min": 10, "n_max": 200, "range_norm_min": 2.0, "range_norm_max": 30.0}
 
 
 def test_encode_and_step_shapes_and_masking(policy):

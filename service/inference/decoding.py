@@ -475,17 +475,19 @@ def sampling_choice(rng: np.random.Generator):
     return choose
 
 
-def complete_nearest(state: DecodingState) -> list[np.ndarray]:
+def complete_nearest(state: MatrixState) -> list[np.ndarray]:
     """Finish rollouts greedily by distance: the nearest feasible point, else the base."""
+    live = _Rollouts(state)
     steps = []
-    while not state.finished.all():
-        mask = state.mask()
+    mask = np.empty(state.visited.shape, dtype=bool)
+    while not live.finished_all():
+        live.mask(out=mask)
         _count_moves(mask)
-        distance = np.where(mask, state.distances_from_current(), np.inf)
+        distance = np.where(mask, live.distances_from_current(), np.inf)
         distance[:, 0] = np.inf
         selected = distance.argmin(axis=1)
-        selected[~np.isfinite(distance[np.arange(len(selected)), selected])] = 0
-        state = state.update(selected)
+        selected[~np.isfinite(distance[live.rows, selected])] = 0
+        live.update(selected)
         steps.append(selected)
     return steps
 
