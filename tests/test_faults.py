@@ -238,12 +238,16 @@ def raw_post(url: str, payload: dict) -> socket.socket:
 def test_a_disconnected_request_stops_using_cpu(servers, command):
     server = servers(command)
     server.wait_ready()
-    payload = xy_request(uniform_points(150, 3), latency_budget_ms=5000)
+    # sampling is anytime: it would use the whole 5 s budget (auto may finish early)
+    payload = xy_request(uniform_points(150, 3), latency_budget_ms=5000, decoding="sample", samples=10_000)
     sock = raw_post(server.url, payload)
     time.sleep(0.4)
     busy_from = server.cpu_s()
     time.sleep(0.5)
     busy_cpu = server.cpu_s() - busy_from
+    sock.setblocking(False)
+    with pytest.raises(BlockingIOError):  # no answer yet: the request is still being planned
+        sock.recv(1)
     sock.close()  # the client goes away with ~4 s of budget left
     time.sleep(0.5)  # a loop iteration, the salvage and the response the client never reads
     idle_from = server.cpu_s()
