@@ -15,7 +15,7 @@ from service.core import Instance, route_problems
 from service.core.evaluate import mission_time_s
 from service.core.trips import ordered_route
 from service.inference.onnx_policy import ModelLoadError
-from service.inference.planner import CostModel, PlanResult, RoutePlanner
+from service.inference.planner import CostModel, PlannerSettings, PlanResult, RoutePlanner
 
 MODEL_DIR = Path(__file__).resolve().parents[1] / "checkpoints" / "policy"
 DECODING_KEYS = {"strategy", "width", "compute_ms", "budget_ms", "refined", "fallback", "fallback_reason"}
@@ -23,7 +23,8 @@ DECODING_KEYS = {"strategy", "width", "compute_ms", "budget_ms", "refined", "fal
 
 @pytest.fixture(scope="module")
 def planner() -> RoutePlanner:
-    planner = RoutePlanner.load(MODEL_DIR, threads=1)
+    # whatever model is in checkpoints/: test the mechanisms, not its validation figures
+    planner = RoutePlanner.load(MODEL_DIR, threads=1, settings=PlannerSettings(policy_gap_limit_pct=None))
     planner.warm_up()
     return planner
 
@@ -163,3 +164,22 @@ def test_a_parsed_api_request_plans(planner):
 def test_cost_model_predictions_grow_with_size():
     costs = CostModel()
     assert costs.greedy_ms(1, 201) > costs.greedy_ms(1, 101) > costs.greedy_ms(1, 21)
+
+
+def test_auto_skips_a_model_whose_manifest_says_it_is_behind_clarke_wright(planner, monkeypatch):
+    strict = RoutePlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0))
+    strict.costs = planner.costs
+    instance = uniform_instance(60, 21)
+    monkeypatch.setitem(
+        planner.policy.manifest, "validation", {"greedy_gap_cw_pct": 9.0, "multistart_gap_cw_pct": 4.0}
+    )
+    behind = strict.plan(parsed_of(instance), None, 300.0)
+    check(instance, behind)
+    assert behind.decoding["fallback"] and "+4.0 %" in behind.decoding["fallback_reason"]
+    greedy = strict.plan(parsed_of(instance), request(decoding="greedy"), 300.0)
+    assert greedy.decoding["strategy"] == "greedy"  # explicit strategies still use the model
+    monkeypatch.setitem(
+        planner.policy.manifest, "validation", {"greedy_gap_cw_pct": 3.0, "multistart_gap_cw_pct": -2.0}
+    )
+    ahead = strict.plan(parsed_of(instance), None, 300.0)
+    assert ahead.decoding["stages"][0]["name"] == "greedy"

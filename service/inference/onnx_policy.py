@@ -180,6 +180,14 @@ class OnnxPolicy:
         return {key: given.get(key, value) for key, value in DEFAULT_TRAINED_ON.items()}
 
     @property
+    def validation_gap_cw_pct(self) -> float | None:
+        """The policy's best validation gap to Clarke-Wright (%, manifest `validation`), if recorded."""
+        validation = self.manifest.get("validation") or {}
+        gaps = [validation.get(k) for k in ("greedy_gap_cw_pct", "multistart_gap_cw_pct")]
+        gaps = [float(g) for g in gaps if isinstance(g, (int, float))]
+        return min(gaps) if gaps else None
+
+    @property
     def info(self) -> dict[str, Any]:
         return {"name": self.name, "version": self.version, "sha256": self.sha256}
 

@@ -8,7 +8,9 @@
   over the 8 symmetric transforms, multistart without them, or sampling); then local
   search (`refine`) from the best start to the deadline. When the predicted greedy time
   does not fit `max_greedy_share` of the budget (all of it without refinement),
-  Clarke-Wright + refine answers instead (`fallback: true`, with the reason).
+  Clarke-Wright + refine answers instead (`fallback: true`, with the reason); so it does
+  when the manifest's validation says the model is behind Clarke-Wright
+  (`policy_gap_limit_pct`): explicit strategies still use it.
 - An explicit strategy runs alone (no local search unless `refine` is true), still
   bounded by the budget (anytime: the best found so far, `truncated` when cut short).
 - Outside the trained range (n below it, R/s outside it) Clarke-Wright + refine answers
@@ -117,6 +119,9 @@ class PlannerSettings:
     classical_candidate: bool = True  # auto also scores Clarke-Wright and refines the better start
     search_if_within: float = 0.10  # search only when greedy is within this of Clarke-Wright
     max_greedy_share: float = 0.5  # with refinement, greedy must fit this share of the budget
+    # auto skips a model whose manifest says its best validation gap to Clarke-Wright is above
+    # this (%): its start would only cost refinement time (None: always try the model)
+    policy_gap_limit_pct: float | None = 0.0
 
     def __post_init__(self):
         if self.safety < 1.0:
@@ -354,6 +359,17 @@ class RoutePlanner:
         groups, nodes = batch.groups, batch.n_nodes
         refine = refine_wanted is not False and self._refine is not None
         available_ms = (deadline - start) * 1000.0
+        gap = self.policy.validation_gap_cw_pct
+        if (
+            settings.policy_gap_limit_pct is not None
+            and gap is not None
+            and gap > settings.policy_gap_limit_pct
+        ):
+            reason = (
+                f"the model's validation gap to Clarke-Wright is {gap:+.1f} % (manifest), above the "
+                f"{settings.policy_gap_limit_pct:+g} % that auto requires of a start"
+            )
+            return self._classical(instance, deadline, refine, reason)
         greedy_ms = costs.greedy_ms(groups, nodes) * settings.safety
         share = settings.max_greedy_share if refine else 1.0
         if greedy_ms > available_ms * share:
