@@ -10,7 +10,8 @@ Table 1, decoding cost per request (one process, 1 intra-op thread): greedy at n
 thread's CPU time: on a machine shared with other work the CPU time is the closer estimate
 of an idle machine's wall time.
 
-Table 2, `auto` at 10/50/200/1000 ms against PyVRP and OR-Tools given the same time limit,
+Table 2, `auto` at 10/50/200/1000 ms against PyVRP and OR-Tools given the same time limit
+("model always tried": auto without the manifest-validation check, so the policy runs first),
 on the same instances: mean mission time, gap to PyVRP run for `--reference-ms`, mean wall
 time, and how many runs stayed within the budget (OR-Tools: how many found a route).
 
@@ -40,7 +41,7 @@ from service.api.schemas import RouteRequest  # noqa: E402
 from service.core.evaluate import mission_time_s  # noqa: E402
 from service.core.instance import Instance  # noqa: E402
 from service.inference.decoding import BeamSearch, DecodeContext, Greedy, Sampling  # noqa: E402
-from service.inference.planner import RoutePlanner  # noqa: E402
+from service.inference.planner import PlannerSettings, RoutePlanner  # noqa: E402
 from service.inference.problems import RoutingBatch  # noqa: E402
 from service.solvers.errors import SolverTimeout  # noqa: E402
 
@@ -127,6 +128,8 @@ def plan_row(planner: RoutePlanner, instance: Instance, budget: float):
 
 
 def quality_table(planner, sizes, budgets, seeds, reference_ms, preset) -> list[str]:
+    eager = RoutePlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=None))
+    eager.costs = planner.costs
     rows = [
         "| method | budget ms | mean mission s | gap to PyVRP ref | mean wall ms | note |",
         "|---|---|---|---|---|---|",
@@ -137,19 +140,20 @@ def quality_table(planner, sizes, budgets, seeds, reference_ms, preset) -> list[
         keys = list(instances)
         rows.append(f"| **n = {n}** | | {statistics.mean(reference.values()):.1f} (ref) | | | |")
         for budget in budgets:
-            auto, chosen = [], []
-            for key in keys:
-                mission, wall, decoding = plan_row(planner, instances[key], budget)
-                auto.append((mission, wall))
-                chosen.append(decoding["strategy"])
-            rows.append(
-                summarise("auto", budget, auto, reference, keys) + f" {', '.join(sorted(set(chosen)))}"
-            )
+            for label, plan in (("auto", planner), ("auto, model always tried", eager)):
+                runs, chosen = [], []
+                for key in keys:
+                    mission, wall, decoding = plan_row(plan, instances[key], budget)
+                    runs.append((mission, wall))
+                    chosen.append(decoding["strategy"])
+                rows.append(
+                    summarise(label, budget, runs, reference, keys) + f" {', '.join(sorted(set(chosen)))}"
+                )
+                print(rows[-1], flush=True)
             for name in ("pyvrp", "ortools"):
                 runs = [classical(name, instances[k], budget) for k in keys]
                 rows.append(summarise(name, budget, runs, reference, keys))
-            for row in rows[-3:]:
-                print(row, flush=True)
+                print(rows[-1], flush=True)
     return rows
 
 
