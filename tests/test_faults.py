@@ -218,6 +218,31 @@ def test_sigterm_lets_in_flight_requests_finish_then_exits_0(servers):
     assert "Finished server process" in log and "Traceback" not in log
 
 
+def test_sigterm_cuts_requests_longer_than_the_shutdown_timeout(tmp_path):
+    """UAV_ROUTE_SHUTDOWN_TIMEOUT_S bounds the stop: a 20 s request is cancelled, planning too."""
+    env = {**server_env(), "UAV_ROUTE_SHUTDOWN_TIMEOUT_S": "1"}
+    server = Server(SPINNING, tmp_path, env=env)
+    try:
+        server.wait_ready()
+        payload = xy_request(uniform_points(20, 2), latency_budget_ms=20_000)
+        with ThreadPoolExecutor(1) as pool:
+            future = pool.submit(httpx.post, f"{server.url}/route", json=payload, timeout=30.0)
+            time.sleep(0.5)
+            stopping = time.monotonic()
+            server.proc.send_signal(signal.SIGTERM)
+            assert server.proc.wait(timeout=15) == 0, server.log()
+            stopped_s = time.monotonic() - stopping
+            try:  # cut: uvicorn answers 500 or closes the connection, never a route
+                status = future.result(timeout=15).status_code
+            except httpx.HTTPError:
+                status = None
+        assert status is None or status >= 500, status
+        assert stopped_s < 5.0, stopped_s  # not the 20 s the request asked for: planning stopped
+        assert "timeout graceful shutdown exceeded" in server.log()
+    finally:
+        server.stop()
+
+
 # --- (c) a client that disconnects frees its work ---
 
 

@@ -205,13 +205,17 @@ async def _cancel_on_disconnect(request: Request, cancel: CancelToken) -> None:
 
 
 async def plan_while_connected(request: Request, work, cancel: CancelToken) -> RouteOutcome:
-    """Run `work` in a worker thread (a planning slot) while watching for a disconnect."""
+    """Run `work` in a worker thread (a planning slot); cancel its planning when the client
+    disconnects (a 499), or when this request itself is cancelled (uvicorn's shutdown timeout)."""
     outcome: RouteOutcome | None = None
     error: Exception | None = None
     async with anyio.create_task_group() as group:
         group.start_soon(_cancel_on_disconnect, request, cancel)
         try:
             outcome = await anyio.to_thread.run_sync(work, limiter=request.app.state.limiter)
+        except anyio.get_cancelled_exc_class():
+            cancel.cancel("the request was cancelled")  # the thread would run on: stop its planning
+            raise
         except Exception as err:  # re-raised below, outside the task group (no ExceptionGroup)
             error = err
         finally:
