@@ -79,7 +79,7 @@ class CostModel:
 
     encoder: tuple[float, float, float] = (0.5, 0.035, 3.0e-5)
     step: tuple[float, float] = (0.15, 8.0e-5)
-    beam_factor: float = 1.6  # beam steps also re-index the state
+    beam_factor: float = 1.6  # beam steps also re-index the state (measured; auto picks multistart/sampling)
     steps_per_point: float = 1.25  # greedy rollout length / n for this model (measured)
     clarke_wright: tuple[float, float] = (0.2, 0.03)  # ms = c0 + c1 * n
     calibrated: bool = False
@@ -262,7 +262,8 @@ class RoutePlanner:
         else:
             try:
                 if mode == "auto":
-                    outcome = self._auto(instance, start, deadline, refine_wanted)
+                    seed = (request.seed or 0) if request is not None else 0
+                    outcome = self._auto(instance, start, deadline, refine_wanted, seed)
                 else:
                     outcome = self._explicit(instance, request, deadline)
             except DecodingError as err:
@@ -351,7 +352,7 @@ class RoutePlanner:
         return outcome
 
     def _auto(
-        self, instance: Instance, start: float, deadline: float, refine_wanted: bool | None
+        self, instance: Instance, start: float, deadline: float, refine_wanted: bool | None, seed: int = 0
     ) -> _Outcome:
         """Greedy, then the largest search that fits, then refine; Clarke-Wright joins as a candidate."""
         settings, costs = self.settings, self.costs
@@ -399,7 +400,7 @@ class RoutePlanner:
         search_ms = _left_ms(deadline) * (settings.search_share if refine else 1.0)
         search = None
         if not best.truncated and promising:
-            search = self._choose_search(batch, search_ms, _longest_rollout_steps(best, batch))
+            search = self._choose_search(batch, search_ms, _longest_rollout_steps(best, batch), seed)
         if search is not None and not cancelled():
             t0 = time.perf_counter()
             found = search.decode(context, t0 + search_ms / 1000.0)
@@ -414,7 +415,7 @@ class RoutePlanner:
             outcome = self._refined(instance, outcome, deadline)
         return outcome
 
-    def _choose_search(self, batch: RoutingBatch, budget_ms: float, steps: float):
+    def _choose_search(self, batch: RoutingBatch, budget_ms: float, steps: float, seed: int = 0):
         """The largest search predicted (with the safety factor) to fit `budget_ms`, or None."""
         costs, settings = self.costs, self.settings
         groups, nodes = batch.groups, batch.n_nodes
@@ -435,7 +436,7 @@ class RoutePlanner:
         samples = int((budget_ms - fixed) / per_sample) if per_sample > 0 else 0
         samples = min(samples, settings.max_samples)
         if samples >= settings.min_samples:
-            return Sampling(samples=samples, seed=0)
+            return Sampling(samples=samples, seed=seed)
         return None
 
 
