@@ -10,8 +10,8 @@ are seeded instances of mixed sizes (`--sizes`, 10-200 by default) from the benc
 both charger presets, all at the fixed `--budget-ms` and `decoding: auto`.
 
 Reported: requests and throughput; errors (non-200, transport errors and timeouts, and any 200
-whose route the core evaluator rejects or whose mission time disagrees with it), which must be
-zero; latency p50 / p95 / p99 / max (client wall clock, send to last byte) against the budget
+whose route the core evaluator rejects or whose mission time disagrees with it; checked after
+the run, so that checking delays no client), which must be zero; latency p50 / p95 / p99 / max (client wall clock, send to last byte) against the budget
 plus the stated `--margin-ms` (HTTP, JSON and the client's own share of the CPU); the server's
 RSS (/proc/<pid>/status) at the start, after the warm-up minute, at the end and at its peak;
 its CPU time; its own counts from /metrics; and whether SIGTERM then stops it cleanly (exit 0).
@@ -229,7 +229,7 @@ async def closed_loop(url: str, pool, args, pid: int, report: SoakReport) -> lis
     import httpx
 
     rng = random.Random(args.seed)
-    latencies: list[tuple[int, float, float]] = []
+    answers: list[tuple] = []  # checked after the run: checking must not delay other clients
     limits = httpx.Limits(
         max_connections=args.concurrency + 2, max_keepalive_connections=args.concurrency + 2
     )
@@ -247,17 +247,7 @@ async def closed_loop(url: str, pool, args, pid: int, report: SoakReport) -> lis
                 status, content = answer.status_code, answer.content
             except Exception as err:  # transport errors and timeouts are errors, not crashes
                 status, content = 0, f"{type(err).__name__}: {err}"
-            latency_ms = (time.perf_counter() - sent) * 1000.0
-            report.requests += 1
-            error, decoding = check_answer(instance, status, content)
-            if error is None:
-                report.ok += 1
-                report.fallbacks += bool(decoding.get("fallback"))
-                latencies.append((n, latency_ms, float(decoding.get("compute_ms") or math.nan)))
-            else:
-                report.errors += 1
-                if len(report.error_examples) < 5:
-                    report.error_examples.append(error)
+            answers.append((n, instance, status, content, (time.perf_counter() - sent) * 1000.0))
 
     async def sample_rss() -> None:
         warm_at = min(60.0, args.duration_s / 3.0)
@@ -271,7 +261,20 @@ async def closed_loop(url: str, pool, args, pid: int, report: SoakReport) -> lis
 
     async with httpx.AsyncClient(timeout=args.timeout_s, limits=limits) as http:
         await asyncio.gather(sample_rss(), *(client_loop(http) for _ in range(args.concurrency)))
-    report.throughput_rps = report.ok / (time.perf_counter() - began)
+    elapsed_s = time.perf_counter() - began
+    latencies: list[tuple[int, float, float]] = []
+    for n, instance, status, content, latency_ms in answers:
+        report.requests += 1
+        error, decoding = check_answer(instance, status, content)
+        if error is None:
+            report.ok += 1
+            report.fallbacks += bool(decoding.get("fallback"))
+            latencies.append((n, latency_ms, float(decoding.get("compute_ms") or math.nan)))
+        else:
+            report.errors += 1
+            if len(report.error_examples) < 5:
+                report.error_examples.append(error)
+    report.throughput_rps = report.ok / elapsed_s
     return latencies
 
 
