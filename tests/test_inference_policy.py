@@ -92,3 +92,29 @@ def test_encode_and_step_shapes_and_masking(policy):
     stepper = policy.stepper(cache, rollouts)
     again = stepper(np.zeros(rollouts, np.int64), np.full(rollouts, 3.0), mask.reshape(rollouts, 10))
     np.testing.assert_allclose(again, log_probs, rtol=1e-6)
+
+
+def test_validation_gap_at_the_nearest_validated_size():
+    from service.inference.onnx_policy import OnnxPolicy
+
+    manifest = {
+        "validation": {
+            "greedy_gap_cw_pct": 12.0,
+            "multistart_gap_cw_pct": 3.4,
+            "greedy_gap_n20": 9.0,
+            "multistart_gap_n20": -0.3,
+            "greedy_gap_n100": 14.0,
+            "multistart_gap_n100": 6.9,
+        }
+    }
+    policy = OnnxPolicy(None, manifest, {}, None, None)
+    assert policy.validation_gap_cw_pct_at(15) == -0.3
+    assert policy.validation_gap_cw_pct_at(60) == -0.3  # 20 and 100 tie at 40 away: the smaller size
+    assert policy.validation_gap_cw_pct_at(61) == 6.9
+    assert policy.validation_gap_cw_pct_at(1000) == 6.9
+    assert (
+        OnnxPolicy(None, {"validation": {"greedy_gap_cw_pct": 2.0}}, {}, None, None).validation_gap_cw_pct_at(
+            50
+        )
+        == 2.0
+    )

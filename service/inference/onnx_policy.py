@@ -187,6 +187,24 @@ class OnnxPolicy:
         gaps = [float(g) for g in gaps if isinstance(g, (int, float))]
         return min(gaps) if gaps else None
 
+    def validation_gap_cw_pct_at(self, n_points: int) -> float | None:
+        """The validation gap to Clarke-Wright (%) at the validated size nearest n_points.
+
+        Uses the per-size figures (`greedy_gap_n20`, `multistart_gap_n50`, ...) when the
+        manifest has them, else the overall `validation_gap_cw_pct`.
+        """
+        validation = self.manifest.get("validation") or {}
+        by_size: dict[int, float] = {}
+        for key, value in validation.items():
+            for prefix in ("greedy_gap_n", "multistart_gap_n"):
+                if key.startswith(prefix) and isinstance(value, (int, float)):
+                    size = int(key[len(prefix) :])
+                    by_size[size] = min(by_size.get(size, float("inf")), float(value))
+        if not by_size:
+            return self.validation_gap_cw_pct
+        nearest = min(by_size, key=lambda size: (abs(size - n_points), size))
+        return by_size[nearest]
+
     @property
     def info(self) -> dict[str, Any]:
         return {"name": self.name, "version": self.version, "sha256": self.sha256}

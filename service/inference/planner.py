@@ -10,7 +10,7 @@
   does not fit `max_greedy_share` of the budget (all of it without refinement),
   Clarke-Wright + refine answers instead (`fallback: true`, with the reason); so it does
   when the manifest's validation says the model is behind Clarke-Wright
-  (`policy_gap_limit_pct`): explicit strategies still use it.
+  at the validated size nearest n (`policy_gap_limit_pct`): explicit strategies still use it.
 - An explicit strategy runs alone (no local search unless `refine` is true), still
   bounded by the budget (anytime: the best found so far, `truncated` when cut short).
 - Outside the trained range (n below it, R/s outside it) Clarke-Wright + refine answers
@@ -360,14 +360,14 @@ class RoutePlanner:
         groups, nodes = batch.groups, batch.n_nodes
         refine = refine_wanted is not False and self._refine is not None
         available_ms = (deadline - start) * 1000.0
-        gap = self.policy.validation_gap_cw_pct
+        gap = self.policy.validation_gap_cw_pct_at(instance.n_points)
         if (
             settings.policy_gap_limit_pct is not None
             and gap is not None
             and gap > settings.policy_gap_limit_pct
         ):
             reason = (
-                f"the model's validation gap to Clarke-Wright is {gap:+.1f} % (manifest), above the "
+                f"the model's validation gap to Clarke-Wright at this size is {gap:+.1f} % (manifest), above the "
                 f"{settings.policy_gap_limit_pct:+g} % that auto requires of a start"
             )
             return self._classical(instance, deadline, refine, reason)
