@@ -66,6 +66,7 @@ class SoakReport:
     errors: int = 0
     error_examples: list[str] = field(default_factory=list)
     fallbacks: int = 0
+    strategies: dict[str, int] = field(default_factory=dict)
     throughput_rps: float = math.nan
     p50_ms: float = math.nan
     p95_ms: float = math.nan
@@ -269,6 +270,8 @@ async def closed_loop(url: str, pool, args, pid: int, report: SoakReport) -> lis
         if error is None:
             report.ok += 1
             report.fallbacks += bool(decoding.get("fallback"))
+            strategy = str(decoding.get("strategy"))
+            report.strategies[strategy] = report.strategies.get(strategy, 0) + 1
             latencies.append((n, latency_ms, float(decoding.get("compute_ms") or math.nan)))
         else:
             report.errors += 1
@@ -314,6 +317,7 @@ def markdown(report: SoakReport, args, machine: str) -> str:
         f"| requests (ok / sent) | {report.ok} / {report.requests} |",
         f"| errors | {report.errors} |",
         f"| learned / fallback answers | {report.ok - report.fallbacks} / {report.fallbacks} |",
+        f"| strategies | {', '.join(f'{k} {v}' for k, v in sorted(report.strategies.items(), key=lambda kv: -kv[1]))} |",
         f"| throughput | {report.throughput_rps:.1f} req/s |",
         f"| latency p50 / p95 / p99 / max | {report.p50_ms:.0f} / {report.p95_ms:.0f} / "
         f"{report.p99_ms:.0f} / {report.max_ms:.0f} ms |",
