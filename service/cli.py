@@ -160,6 +160,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uav-route", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
+    for name, (_, help_text) in PASS_THROUGH.items():
+        sub.add_parser(name, help=help_text, add_help=False)
     p_solve = sub.add_parser("solve", help="solve a request JSON (path or -) and print the response")
     p_solve.add_argument("request")
     from service.inference.solve import model_available
@@ -220,7 +222,26 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return run(args)
 
 
+# The trainer owns its flags (`uav-route train --help`); these need the `train` install (torch).
+PASS_THROUGH = {
+    "train": ("model_export.train", "train the policy (REINFORCE; resumable; runs under torchrun)"),
+    "export": ("model_export.export", "export a trained policy to ONNX with its manifest"),
+}
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in PASS_THROUGH:
+        module_name = PASS_THROUGH[argv[0]][0]
+        try:
+            module = __import__(module_name, fromlist=["main"])
+        except ImportError as err:
+            print(
+                f"uav-route {argv[0]} needs the training install (pip install -e '.[train]'): {err}",
+                file=sys.stderr,
+            )
+            return 2
+        return int(module.main(argv[1:]) or 0)
     args = build_parser().parse_args(argv)
     return int(args.func(args) or 0)
 

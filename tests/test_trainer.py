@@ -111,3 +111,26 @@ def test_ddp_two_cpu_processes(tmp_path):
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert (tmp_path / "ddp" / "last.pt").exists()
+
+
+def test_shipped_checkpoint_is_resumable_and_matches_its_export():
+    ckpt = Path(__file__).resolve().parents[1] / "checkpoints" / "policy"
+    state = torch.load(ckpt / "trainer_state.pt", map_location="cpu", weights_only=False)
+    assert state["step"] > 0 and state["elapsed_s"] > 0 and "optimizer" in state
+    cfg = TrainConfig.from_dict(state["config"])
+    assert cfg.baseline == "pomo" and cfg.lr == 1e-4
+    trained, _ = load_policy(ckpt / "trainer_state.pt")
+    exported, _ = load_policy(ckpt / "policy.pt")
+    for a, b in zip(trained.state_dict().values(), exported.state_dict().values()):
+        assert torch.equal(a, b)
+    manifest = json.loads((ckpt / "manifest.json").read_text())
+    assert manifest["validation"]["epoch"] == state["epoch"]
+
+
+def test_cli_passes_train_flags_through(capsys):
+    from service.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--help"])
+    assert exit_info.value.code == 0
+    assert "--resume" in capsys.readouterr().out
