@@ -36,7 +36,7 @@ SUITES = {
         "long_budget_ms": 10000,
         "instances": 3,
         "instances_above_100": 2,
-        "long_instances": 2,
+        "long_instances": 1,
     },
     "large": {
         "sizes": [500, 1000],
