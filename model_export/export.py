@@ -12,7 +12,6 @@ Files written to the output directory:
 
 from __future__ import annotations
 
-import hashlib
 import json
 import time
 from pathlib import Path
@@ -21,6 +20,7 @@ import torch
 from torch import nn
 
 from model_export.model import AttentionPolicy, PolicyConfig
+from service.checksum import sha256_file
 
 OPSET = 17
 ENCODER_INPUTS = ["coords", "range_norm"]
@@ -40,14 +40,6 @@ class _Encoder(nn.Module):
 
     def forward(self, coords, range_norm):
         return self.encoder(coords, range_norm)
-
-
-def sha256_file(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def export_policy(

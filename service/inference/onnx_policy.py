@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from service.checksum import sha256_file
+
 CACHE_NAMES = ("node_embeddings", "glimpse_key", "glimpse_val", "logit_key", "graph_context")
 STEP_NAMES = ("range_norm", "last_node", "remaining_range", "mask")
 PROVIDER = "CPUExecutionProvider"
@@ -60,14 +62,6 @@ class EncoderCache:
     @staticmethod
     def _fields() -> tuple[str, ...]:
         return (*CACHE_NAMES, "range_norm")
-
-
-def sha256_file(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def _read_manifest(model_dir: Path) -> tuple[Path, dict[str, Any]]:
