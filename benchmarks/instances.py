@@ -3,7 +3,7 @@
 Every instance lives in a square map of side `SIDE_M` (7 km). With the default UAV the
 safe trip range is R = 20.19 km, so the normalised range R/s (s = the farthest point
 from the base) is about 4.4 with the base at the centre and 2.0-2.4 with it at a corner:
-a mission needs between 2 trips (n = 20) and 8 or more (n = 200, corner base), and at
+good routes fly about 2 trips at n = 20 and 5-6 at n = 200 (3 when clustered), and at
 the corner the farthest points only just fit in a round trip (2 x 9.9 km <= R). The
 paper does not give its map size; R/s is what decides the routing problem
 (PROBLEM.md section 5), so its mission times compare with ours only through gaps.

@@ -291,7 +291,7 @@ def main(argv=None) -> int:
         [
             "# Service load (closed loop over loopback)",
             "",
-            f"- command: `python benchmarks/load.py {' '.join(argv if argv is not None else sys.argv[1:])}`".rstrip(),
+            f"- command: `{' '.join(['python benchmarks/load.py', *(argv if argv is not None else sys.argv[1:])])}`",
             f"- server: `uav-route serve`, {args.workers} worker(s) x {args.threads} inference thread(s); {readiness}",
             f"- requests: `decoding: auto`, `latency_budget_ms: {args.budget_ms:g}`, preset {args.preset}, "
             f"8 seeded instances per size cycled; at most {args.requests} answers or {args.duration_s:g} s per level",

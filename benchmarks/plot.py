@@ -1,4 +1,10 @@
-"""Mission-time gap against latency, one PNG per size (a panel per preset), Pareto front drawn."""
+"""Mission-time gap against latency, one PNG per size (a panel per preset), Pareto front drawn.
+
+    python -m benchmarks.plot benchmarks/results/tables   # redraw from its summary.csv
+
+A method run on only some of the instances (the 10 s runs) is drawn hollow, labelled
+with its instance count, and left out of the Pareto front: its gap is over other instances.
+"""
 
 from __future__ import annotations
 
@@ -44,9 +50,10 @@ def plot_gap_vs_latency(summaries: list[Summary], out_dir: Path, set_name: str =
     paths = []
     for n, per_preset in sorted(by_size.items()):
         presets = sorted(per_preset, key=lambda p: (p != "paper", p))
-        fig, axes = plt.subplots(1, len(presets), figsize=(6.5 * len(presets), 4.8), squeeze=False)
+        fig, axes = plt.subplots(1, len(presets), figsize=(6.5 * len(presets) + 1.2, 4.8), squeeze=False)
         for ax, preset in zip(axes[0], presets):
             items = per_preset[preset]
+            full = max(s.instances for s in items)
             families: dict[str, list[Summary]] = defaultdict(list)
             for s in items:
                 families[s.family].append(s)
@@ -54,20 +61,30 @@ def plot_gap_vs_latency(summaries: list[Summary], out_dir: Path, set_name: str =
                 members.sort(key=lambda s: s.budget_ms or 0.0)
                 xs = [max(s.mean_wall_ms, 1e-2) for s in members]
                 ys = [s.mean_gap_pct for s in members]
+                colour = COLOURS.get(family, "black")
+                marker = MARKERS.get(family, "D")
+                whole = [k for k, s in enumerate(members) if s.instances == full]
                 ax.plot(
-                    xs,
-                    ys,
-                    marker=MARKERS.get(family, "D"),
-                    linestyle="-" if len(members) > 1 else "none",
-                    color=COLOURS.get(family, "black"),
+                    [xs[k] for k in whole],
+                    [ys[k] for k in whole],
+                    marker=marker,
+                    linestyle="-" if len(whole) > 1 else "none",
+                    color=colour,
                     label=family,
                 )
                 for s, x, y in zip(members, xs, ys):
                     label = s.method if s.budget_ms is None else f"{s.budget_ms:g}"
                     if s.solved < s.instances:
-                        label += f" ({s.solved}/{s.instances})"
+                        label += f" ({s.solved}/{s.instances} solved)"
+                    if s.instances < full:
+                        label += f" (on {s.instances} of {full})"
+                        ax.plot(
+                            [x], [y], marker=marker, color=colour, markerfacecolor="none", linestyle="none"
+                        )
                     ax.annotate(label, (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7)
-            front = pareto_front([(max(s.mean_wall_ms, 1e-2), s.mean_gap_pct) for s in items])
+            front = pareto_front(
+                [(max(s.mean_wall_ms, 1e-2), s.mean_gap_pct) for s in items if s.instances == full]
+            )
             fx = [p[0] for p in front] + [ax.get_xlim()[1]]
             fy = [p[1] for p in front] + [front[-1][1]]
             ax.step(
@@ -81,10 +98,43 @@ def plot_gap_vs_latency(summaries: list[Summary], out_dir: Path, set_name: str =
             ax.set_ylabel("mean gap to best known mission time (%)")
             ax.set_title(f"n = {n}, preset {preset}")
             ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=7, loc="upper right")
-        fig.tight_layout()
+        handles, labels = axes[0][-1].get_legend_handles_labels()
+        fig.legend(handles, labels, fontsize=8, loc="center right")
+        fig.tight_layout(rect=(0, 0, 0.9, 1))
         path = out_dir / f"gap_vs_latency_n{n}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def load_summaries(path: Path) -> list[Summary]:
+    """Summaries back from a summary.csv."""
+    import csv
+    from dataclasses import fields
+
+    kinds = {f.name: f.type for f in fields(Summary)}
+    out = []
+    with path.open(encoding="utf-8") as handle:
+        for record in csv.DictReader(handle):
+            values = {}
+            for name, text in record.items():
+                kind = str(kinds[name])
+                if text == "":
+                    values[name] = None
+                elif kind.startswith("int"):
+                    values[name] = int(text)
+                elif kind.startswith("float"):
+                    values[name] = float(text)
+                else:
+                    values[name] = text
+            out.append(Summary(**values))
+    return out
+
+
+if __name__ == "__main__":
+    import sys
+
+    for directory in sys.argv[1:]:
+        for written in plot_gap_vs_latency(load_summaries(Path(directory) / "summary.csv"), Path(directory)):
+            print(f"wrote {written}")

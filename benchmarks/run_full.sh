@@ -3,6 +3,7 @@
 set -e
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
+mkdir -p benchmarks/results && lscpu > benchmarks/results/lscpu.txt
 $PY -m benchmarks --suite tables "$@"
 $PY -m benchmarks --suite large "$@"
 $PY benchmarks/load.py

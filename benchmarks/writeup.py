@@ -82,7 +82,7 @@ def paper_comparison(raw: list[dict], preset: str = "paper") -> str:
             else:
                 our_cost = our_gap = "—"
             wall = walls.get((n, method))
-            our_time = f"{statistics.fmean(wall) / 1000:.3f}" if wall else "not run"
+            our_time = f"{statistics.fmean(wall) / 1000:.3g}" if wall else "not run"
             solved = f"{len(ours[name])}/{len(wall)}" if wall else ""
             lines.append(
                 f"| {n} | {name} (ours: `{method}`) | {paper_cost} | {paper_gap} | {paper_time} | "
@@ -132,7 +132,8 @@ def build(results: Path, notes: Path | None) -> str:
         "centre, at a random corner or uniform inside, and clustered points (2-7 Gaussian clusters) "
         "with the base at the centre; seeded by (set, n, index), the same points under both presets. "
         "Default UAV: safe trip range R = 20.19 km, so R/s = 4.4 (centre) down to 2.0-2.4 (corner), "
-        "2 to 8 trips per mission. The paper does not give its map size, so only gaps compare with it.",
+        "and good routes fly 1.7 trips on average (clustered, n = 20) up to 6 (corner base, n = 200). "
+        "The paper does not give its map size, so only gaps compare with it.",
         "- Presets: `paper` = the default charger (battery full on arrival, hover time ~0: the "
         "objective is flight time); `limited` = battery charge power capped at 87.6 W (every recharge "
         "counts, and the last trip's recharge is free).",
@@ -144,11 +145,35 @@ def build(results: Path, notes: Path | None) -> str:
         "local search) at time limits that include building their models. Wall time is measured "
         "around the one call, on one core (1 inference thread; the classical solvers are "
         "single-threaded).",
+        "- Counts, chosen to fit the whole run in about 20 minutes on 2 cores: 3 instances per "
+        "(preset, size, set) at n <= 100 (12 per size and preset), 2 above (8), 3 in the large suite (6); "
+        "the 10 s OR-Tools and PyVRP runs on one instance per (preset, size), the sets in turn (marked ‡). "
+        "The paper used 100 instances per size.",
         "- Gap: a method's mission time over the best found by any method on that instance, "
         "minus one, averaged over instances (mean of ratios). An unsolved instance (no feasible "
         "route in time) is excluded from the means and counted in [k/N].",
         "",
     ]
+    lscpu = results / "lscpu.txt"
+    if lscpu.is_file():
+        keep = (
+            "Architecture",
+            "CPU(s)",
+            "Model name",
+            "Thread(s) per core",
+            "Core(s) per socket",
+            "Socket(s)",
+            "Hypervisor vendor",
+            "L1d cache",
+            "L2 cache",
+            "L3 cache",
+        )
+        picked = [
+            line
+            for line in lscpu.read_text(encoding="utf-8").splitlines()
+            if line.split(":")[0].strip() in keep
+        ]
+        parts += ["Machine (`lscpu`, recorded with the run):", "", "```", *picked, "```", ""]
     for suite, title in (
         ("tables", "n = 20 to 200 (the paper's sizes)"),
         ("large", "Large missions, n = 500 and 1000 (issue 9)"),
