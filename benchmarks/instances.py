@@ -108,3 +108,15 @@ def instance_grid(sizes, sets, presets, count_for_size, side_m: float = SIDE_M) 
         for position, set_name in enumerate(sets)
         for index in range(count_for_size(n))
     ]
+
+
+def route_request_body(instance: Instance, budget_ms: float, decoding: str = "auto") -> dict:
+    """The POST /route JSON body of an instance (x/y metres, its charger's cap, one budget)."""
+    coords = instance.coords_m.tolist()
+    return {
+        "base": {"x": coords[0][0], "y": coords[0][1]},
+        "points": [{"x": x, "y": y} for x, y in coords[1:]],
+        "charger": {"max_charge_power_w": instance.charger.max_charge_power_w},
+        "latency_budget_ms": budget_ms,
+        "decoding": decoding,
+    }

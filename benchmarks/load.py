@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.instances import make_instance
+from benchmarks.instances import make_instance, route_request_body
 from service.core.evaluate import InfeasibleRouteError, evaluate_route
 
 LOAD_SETS = ("uniform-centre", "uniform-corner", "uniform-inside", "clustered")
@@ -62,14 +62,7 @@ def request_pool(n: int, budget_ms: float, preset: str, count: int = 8):
     pool = []
     for k in range(count):
         bench = make_instance(LOAD_SETS[k % len(LOAD_SETS)], n, 1000 + k // len(LOAD_SETS), preset)
-        coords = bench.instance.coords_m.tolist()
-        body = {
-            "base": {"x": coords[0][0], "y": coords[0][1]},
-            "points": [{"x": x, "y": y} for x, y in coords[1:]],
-            "charger": {"max_charge_power_w": bench.instance.charger.max_charge_power_w},
-            "latency_budget_ms": budget_ms,
-            "decoding": "auto",
-        }
+        body = route_request_body(bench.instance, budget_ms)
         pool.append((bench.instance, json.dumps(body).encode()))
     return pool
 

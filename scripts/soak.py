@@ -42,7 +42,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from benchmarks.instances import SETS, make_instance  # noqa: E402
+from benchmarks.instances import SETS, make_instance, route_request_body  # noqa: E402
 from service.core.evaluate import InfeasibleRouteError, evaluate_route  # noqa: E402
 
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -198,14 +198,7 @@ def request_pool(sizes: list[int], budget_ms: float, per_size: int):
         for k in range(per_size):
             preset = ("paper", "limited")[k % 2]
             bench = make_instance(SETS[k % len(SETS)], n, 5000 + k, preset)
-            coords = bench.instance.coords_m.tolist()
-            body = {
-                "base": {"x": coords[0][0], "y": coords[0][1]},
-                "points": [{"x": x, "y": y} for x, y in coords[1:]],
-                "charger": {"max_charge_power_w": bench.instance.charger.max_charge_power_w},
-                "latency_budget_ms": budget_ms,
-                "decoding": "auto",
-            }
+            body = route_request_body(bench.instance, budget_ms)
             pool.append((n, bench.instance, json.dumps(body).encode()))
     return pool
 
