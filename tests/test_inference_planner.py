@@ -183,3 +183,19 @@ def test_auto_skips_a_model_whose_manifest_says_it_is_behind_clarke_wright(plann
     )
     ahead = strict.plan(parsed_of(instance), None, 300.0)
     assert ahead.decoding["stages"][0]["name"] == "greedy"
+
+
+def test_auto_skips_greedy_alone_when_its_gap_is_behind_and_no_search_fits(planner, monkeypatch):
+    strict = RoutePlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0))
+    strict.costs = planner.costs
+    instance = uniform_instance(60, 22)
+    monkeypatch.setitem(
+        planner.policy.manifest, "validation", {"greedy_gap_n50": 9.0, "multistart_gap_n50": -1.0}
+    )
+    small = strict.plan(parsed_of(instance), None, 12.0)  # fits greedy, not multistart on top
+    check(instance, small)
+    assert small.decoding["fallback"] and "greedy validation gap" in small.decoding["fallback_reason"]
+    assert "+9.0 %" in small.decoding["fallback_reason"]
+    large = strict.plan(parsed_of(instance), None, 2000.0)
+    check(instance, large)
+    assert not large.decoding["fallback"] and large.decoding["stages"][0]["name"] == "greedy"

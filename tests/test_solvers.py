@@ -227,3 +227,12 @@ def test_seeded_pyvrp_is_never_worse_than_its_seed():
 def test_registry_solvers_take_time_limit_and_seed(name):
     instance = Instance.build([0, 0], [[100, 0], [0, 100], [50, 50]], charger=ChargerParams())
     assert_valid(instance, get_solver(name)(instance, time_limit_ms=50, seed=3))
+
+
+def test_pyvrp_patience_stops_a_converged_search_early():
+    instance = uniform_instance(20, 3)
+    began = time.perf_counter()
+    run = run_pyvrp(instance, began + 20.0, initial_routes=clarke_wright_trips(instance), patience_s=0.05)
+    took_s = time.perf_counter() - began
+    assert run.trips is not None and took_s < 5.0  # 20 points converge in a few ms, then 50 ms patience
+    assert all(at + 0.05 <= took_s + 0.005 for at, _ in run.improvements)  # waited out the patience

@@ -181,21 +181,26 @@ class OnnxPolicy:
         gaps = [float(g) for g in gaps if isinstance(g, (int, float))]
         return min(gaps) if gaps else None
 
-    def validation_gap_cw_pct_at(self, n_points: int) -> float | None:
+    def validation_gap_cw_pct_at(self, n_points: int, strategy: str | None = None) -> float | None:
         """The validation gap to Clarke-Wright (%) at the validated size nearest n_points.
 
         Uses the per-size figures (`greedy_gap_n20`, `multistart_gap_n50`, ...) when the
-        manifest has them, else the overall `validation_gap_cw_pct`.
+        manifest has them, else the overall `validation_gap_cw_pct`: the better of greedy
+        and multistart, or only `strategy`'s ("greedy" or "multistart").
         """
         validation = self.manifest.get("validation") or {}
         by_size: dict[int, float] = {}
+        prefixes = ("greedy_gap_n", "multistart_gap_n") if strategy is None else (f"{strategy}_gap_n",)
         for key, value in validation.items():
-            for prefix in ("greedy_gap_n", "multistart_gap_n"):
+            for prefix in prefixes:
                 if key.startswith(prefix) and isinstance(value, (int, float)):
                     size = int(key[len(prefix) :])
                     by_size[size] = min(by_size.get(size, float("inf")), float(value))
         if not by_size:
-            return self.validation_gap_cw_pct
+            if strategy is None:
+                return self.validation_gap_cw_pct
+            overall = validation.get(f"{strategy}_gap_cw_pct")
+            return float(overall) if isinstance(overall, (int, float)) else None
         nearest = min(by_size, key=lambda size: (abs(size - n_points), size))
         return by_size[nearest]
 
@@ -262,6 +267,14 @@ class Stepper:
         for name, value in self._values.items():
             self._binding.bind_ortvalue_input(name, value)
         self._binding.bind_output("log_probs", "cpu", 0, np.float32, self.shape, self.log_probs.ctypes.data)
+        # onnxruntime's Python wrapper re-validates every call (~2 us; a greedy route makes ~n calls):
+        # call the bound C++ session straight when this onnxruntime exposes it
+        raw_session = getattr(session, "_sess", None)
+        raw_binding = getattr(self._binding, "_iobinding", None)
+        if raw_session is not None and raw_binding is not None and hasattr(raw_session, "run_with_iobinding"):
+            self._run = lambda: raw_session.run_with_iobinding(raw_binding, None)
+        else:  # pragma: no cover - other onnxruntime versions
+            self._run = lambda: session.run_with_iobinding(self._binding)
 
     def __call__(self, last_node, remaining, mask) -> np.ndarray:
         """log-probs (Bc, R, N+1) for flat or shaped (Bc*R[, N+1]) state arrays."""
@@ -272,7 +285,7 @@ class Stepper:
 
     def run(self) -> np.ndarray:
         """log-probs for what the input buffers (`last_node`, `remaining`, `mask`) hold now."""
-        self._session.run_with_iobinding(self._binding)
+        self._run()
         return self.log_probs
 
 

@@ -113,9 +113,10 @@ class PlannerSettings:
     min_samples: int = 16
     sector_points: int = 150  # decomposition above the trained size
     refine_method: str = "auto"
-    refine_min_ms: float = 20.0  # local search on small instances stops at max(this, per point x n)
-    refine_ms_per_point: float = 5.0
-    refine_overrun_ms: float = 3.5  # refine (PyVRP's last iteration) ends up to ~3 ms past its deadline
+    # refinement runs to the deadline, but PyVRP stops after max(this, per point x n) without
+    # a better route (small instances converge in a few ms: no need to hold the answer)
+    refine_patience_min_ms: float = 50.0
+    refine_patience_ms_per_point: float = 2.0
     classical_candidate: bool = True  # auto also scores Clarke-Wright and refines the better start
     search_if_within: float = 0.10  # search only when greedy is within this of Clarke-Wright
     max_greedy_share: float = 0.5  # with refinement, greedy must fit this share of the budget
@@ -307,21 +308,22 @@ class RoutePlanner:
         model = CLASSICAL_MODEL if outcome.fallback else self.model_info
         return PlanResult(route=route, decoding=decoding, model=model)
 
-    def _refine_deadline(self, instance: Instance, deadline: float) -> float:
-        """Local search stops at the deadline, or earlier on small instances (it converges fast)."""
+    def _refine_patience_s(self, instance: Instance) -> float:
+        """How long PyVRP may go without a better route before refinement stops early."""
         settings = self.settings
-        cap_ms = max(settings.refine_min_ms, settings.refine_ms_per_point * instance.n_points)
-        return min(deadline - settings.refine_overrun_ms / 1000.0, time.perf_counter() + cap_ms / 1000.0)
+        ms = max(settings.refine_patience_min_ms, settings.refine_patience_ms_per_point * instance.n_points)
+        return ms / 1000.0
 
     def _refined(self, instance: Instance, outcome: _Outcome, deadline: float) -> _Outcome:
-        if self._refine is None or self._refine_deadline(instance, deadline) <= time.perf_counter():
+        if self._refine is None or deadline <= time.perf_counter():
             return outcome
         t0 = time.perf_counter()
         outcome.trips = self._refine(
             instance,
             outcome.trips,
-            self._refine_deadline(instance, deadline),
+            deadline,
             method=self.settings.refine_method,
+            patience_s=self._refine_patience_s(instance),
         )
         outcome.refined = True
         outcome.stages.append(_stage("refine", t0, instance, outcome.trips))
@@ -372,6 +374,20 @@ class RoutePlanner:
             )
             return self._classical(instance, deadline, refine, reason)
         greedy_ms = costs.greedy_ms(groups, nodes) * settings.safety
+        greedy_gap = self.policy.validation_gap_cw_pct_at(instance.n_points, "greedy")
+        if (
+            settings.policy_gap_limit_pct is not None
+            and greedy_gap is not None
+            and greedy_gap > settings.policy_gap_limit_pct
+            and greedy_ms + self._multistart_ms(batch)
+            > available_ms * (settings.search_share if refine else 1.0)
+        ):
+            reason = (
+                f"the budget ({available_ms:.1f} ms to plan) fits greedy decoding but not a multistart search, "
+                f"and the model's greedy validation gap to Clarke-Wright at this size is {greedy_gap:+.1f} % "
+                f"(manifest), above the {settings.policy_gap_limit_pct:+g} % that auto requires of a start"
+            )
+            return self._classical(instance, deadline, refine, reason)
         share = settings.max_greedy_share if refine else 1.0
         if greedy_ms > available_ms * share:
             reason = (
@@ -414,6 +430,13 @@ class RoutePlanner:
         if refine:
             outcome = self._refined(instance, outcome, deadline)
         return outcome
+
+    def _multistart_ms(self, batch: RoutingBatch) -> float:
+        """Predicted time (with the safety factor) of multistart without augmentation."""
+        costs = self.costs
+        steps = 1.15 * (costs.steps_per_point * (batch.n_nodes - 1)) + 2
+        rows = batch.groups * (batch.n_nodes - 1)
+        return self.settings.safety * steps * costs.step_ms(rows, batch.n_nodes)
 
     def _choose_search(self, batch: RoutingBatch, budget_ms: float, steps: float, seed: int = 0):
         """The largest search predicted (with the safety factor) to fit `budget_ms`, or None."""

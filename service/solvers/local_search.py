@@ -388,17 +388,22 @@ def total_distance_m(instance: Instance, trips) -> float:
     return float(trip_distances_m(instance, trips).sum()) if len(trips) else 0.0
 
 
-def refine_with_pyvrp(instance: Instance, trips, deadline: float, seed: int = 0) -> list[list[int]]:
+def refine_with_pyvrp(
+    instance: Instance, trips, deadline: float, seed: int = 0, patience_s: float | None = None
+) -> list[list[int]]:
     """Seed PyVRP with `trips`, run it until `deadline`; the better (mission time) of seed and result.
 
-    When too little time is left to set PyVRP up, the seed comes back unchanged.
+    PyVRP's search stops `PYVRP_OVERRUN_S` before the deadline (its last iteration runs
+    past it), or after `patience_s` without a better route (None: never). When too
+    little time is left to set PyVRP up, the seed comes back unchanged.
     """
     from service.solvers.pyvrp_adapter import run_pyvrp
 
     seed_trips = order_trips(instance, trips)
-    if not pyvrp_worthwhile(instance, deadline):
+    search_deadline = deadline - PYVRP_OVERRUN_S
+    if not pyvrp_worthwhile(instance, search_deadline):
         return seed_trips
-    run = run_pyvrp(instance, deadline, seed=seed, initial_routes=seed_trips)
+    run = run_pyvrp(instance, search_deadline, seed=seed, initial_routes=seed_trips, patience_s=patience_s)
     if run.trips is None:
         return seed_trips
     found = order_trips(instance, run.trips)
@@ -407,9 +412,13 @@ def refine_with_pyvrp(instance: Instance, trips, deadline: float, seed: int = 0)
     return seed_trips
 
 
+PYVRP_OVERRUN_S = 0.002  # PyVRP checks its stop between iterations: ~1-2 ms late at n = 200
+
+
 def pyvrp_setup_s(n_points: int) -> float:
-    """PyVRP's set-up time (data, neighbours, operators): ~35 ms at n = 1000 on an idle core, with margin."""
-    return 0.003 + 5e-5 * n_points
+    """PyVRP's set-up time (data, neighbours, operators): ~0.7 ms at n = 20, ~35 ms at
+    n = 1000 on an idle core; with margin."""
+    return 0.001 + 5e-5 * n_points
 
 
 def pyvrp_worthwhile(instance: Instance, deadline: float) -> bool:
@@ -418,25 +427,32 @@ def pyvrp_worthwhile(instance: Instance, deadline: float) -> bool:
 
 
 def refine(
-    instance: Instance, trips, deadline: float, method: str = "auto", seed: int = 0
+    instance: Instance,
+    trips,
+    deadline: float,
+    method: str = "auto",
+    seed: int = 0,
+    patience_s: float | None = None,
 ) -> list[list[int]]:
     """Improve feasible trips until `deadline`; returns ordered trips, never worse in mission time.
 
     "numpy": our local search; "pyvrp": PyVRP seeded with the trips; "auto": our local
     search to a local optimum, then PyVRP seeded with it for the time left when that
-    is long enough to pay for PyVRP's set-up.
+    is long enough to pay for PyVRP's set-up. PyVRP stops early after `patience_s`
+    without improvement (None: it runs to the deadline).
     """
     if method not in REFINE_METHODS:
         raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
     if method == "pyvrp":
-        return refine_with_pyvrp(instance, trips, deadline, seed)
+        return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
     improved = local_search(instance, trips, deadline, seed=seed)
-    if method == "auto" and pyvrp_worthwhile(instance, deadline):
-        return refine_with_pyvrp(instance, improved, deadline, seed)
+    if method == "auto":
+        return refine_with_pyvrp(instance, improved, deadline, seed, patience_s)
     return improved
 
 
 __all__ = [
+    "PYVRP_OVERRUN_S",
     "REFINE_METHODS",
     "SearchStats",
     "local_search",

@@ -81,12 +81,18 @@ def trips_solution(data: ProblemData, trips) -> Solution:
 
 
 class _Deadline:
-    """Stops at an absolute perf_counter() deadline; records when the best first became feasible."""
+    """Stops at an absolute perf_counter() deadline, or `patience_s` after the best last
+    improved (None: no early stop); records when the best first became feasible."""
 
-    def __init__(self, deadline: float, stop_at_first_feasible: bool = False):
+    def __init__(
+        self, deadline: float, stop_at_first_feasible: bool = False, patience_s: float | None = None
+    ):
         self.deadline = deadline
         self.stop_at_first_feasible = stop_at_first_feasible
+        self.patience_s = patience_s
         self.first_feasible_at: float | None = None
+        self.best_cost: int | None = None
+        self.improved_at = time.perf_counter()
 
     def __call__(self, best_cost: int) -> bool:
         now = time.perf_counter()
@@ -94,6 +100,10 @@ class _Deadline:
             self.first_feasible_at = now
             if self.stop_at_first_feasible:
                 return True
+        if self.best_cost is None or best_cost < self.best_cost:
+            self.best_cost, self.improved_at = best_cost, now
+        elif self.patience_s is not None and now - self.improved_at >= self.patience_s:
+            return True
         return now >= self.deadline or cancelled()
 
 
@@ -159,12 +169,14 @@ def run_pyvrp(
     stop_at_first_feasible: bool = False,
     start: float | None = None,
     num_neighbours: int = NUM_NEIGHBOURS,
+    patience_s: float | None = None,
 ) -> PyvrpRun:
     """Run PyVRP's iterated local search until `deadline` (a time.perf_counter() value).
 
     As `pyvrp.solve`, but with our neighbour lists and a deadline-aware search. Without
     `initial_routes` PyVRP builds its own start (random + one exhaustive local search),
-    which cannot be interrupted. All reported times are from `start` (default now).
+    which cannot be interrupted. `patience_s` stops the search that long after the best
+    last improved. All reported times are from `start` (default now).
     """
     start = time.perf_counter() if start is None else start
     trips = _as_trips(initial_routes)
@@ -181,7 +193,7 @@ def run_pyvrp(
         initial = trips_solution(data, trips)
     else:
         initial = ls(Solution.make_random(data, rng), pm.max_cost_evaluator(), exhaustive=True)
-    stop = _Deadline(deadline, stop_at_first_feasible)
+    stop = _Deadline(deadline, stop_at_first_feasible, patience_s)
     callbacks = _BestTrace(start)
     ils_params = IteratedLocalSearchParams(callbacks=callbacks)
     search = _DeadlineAwareSearch(ls, deadline, instance.n_points)
