@@ -16,9 +16,11 @@ import json
 import time
 from pathlib import Path
 
+import onnx
 import torch
 from torch import nn
 
+from model_export.decoder_graph import decoder_step_graph
 from model_export.model import AttentionPolicy, PolicyConfig
 from service.checksum import sha256_file
 
@@ -56,12 +58,10 @@ def export_policy(
     out.mkdir(parents=True, exist_ok=True)
     policy = policy.eval().cpu()
     cfg = policy.cfg
-    batch, nodes, rollouts = 2, 11, 3
+    batch, nodes = 2, 11
     coords = torch.rand(batch, nodes, 2) * 2 - 1
     coords[:, 0] = 0.0
     range_norm = torch.full((batch,), 4.0)
-    with torch.no_grad():
-        enc_out = policy.encoder(coords, range_norm)
     torch.onnx.export(
         _Encoder(policy),
         (coords, range_norm),
@@ -80,31 +80,8 @@ def export_policy(
         opset_version=OPSET,
         dynamo=False,
     )
-    last_node = torch.zeros(batch, rollouts, dtype=torch.long)
-    remaining = torch.full((batch, rollouts), 4.0)
-    mask = torch.ones(batch, rollouts, nodes, dtype=torch.bool)
-    mask[..., 0] = False
-    torch.onnx.export(
-        policy.decoder,
-        (*enc_out, range_norm, last_node, remaining, mask),
-        out / "decoder.onnx",
-        input_names=DECODER_INPUTS,
-        output_names=DECODER_OUTPUTS,
-        dynamic_axes={
-            "node_embeddings": {0: "batch", 1: "nodes"},
-            "glimpse_key": {0: "batch", 2: "nodes"},
-            "glimpse_val": {0: "batch", 2: "nodes"},
-            "logit_key": {0: "batch", 1: "nodes"},
-            "graph_context": {0: "batch"},
-            "range_norm": {0: "batch"},
-            "last_node": {0: "batch", 1: "rollouts"},
-            "remaining_range": {0: "batch", 1: "rollouts"},
-            "mask": {0: "batch", 1: "rollouts", 2: "nodes"},
-            "log_probs": {0: "batch", 1: "rollouts", 2: "nodes"},
-        },
-        opset_version=OPSET,
-        dynamo=False,
-    )
+    # the decoder step is built by hand (model_export.decoder_graph): fewer kernels per call
+    onnx.save(decoder_step_graph(policy.decoder, OPSET), out / "decoder.onnx")
     torch.save({"policy": policy.state_dict(), "config": cfg.to_dict()}, out / "policy.pt")
     files = ["encoder.onnx", "decoder.onnx", "policy.pt"]
     manifest = {
