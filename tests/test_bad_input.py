@@ -331,3 +331,18 @@ def test_slow_body_is_408():
         assert refused.value.status_code == 408 and refused.value.reason == "body_timeout"
 
     anyio.run(read)
+
+
+def test_budget_above_the_server_limit_is_422_naming_the_field():
+    with TestClient(create_app(Settings(degraded_ok=True, max_budget_ms=500.0))) as client:
+        body = {"base": {"x": 0, "y": 0}, "points": [{"x": 100, "y": 0}], "latency_budget_ms": 501.0}
+        response = client.post("/route", json=body)
+        assert response.status_code == 422
+        assert response.json()["field"] == "latency_budget_ms"
+        assert "above this server's limit of 500 ms" in response.json()["error"]
+        assert client.post("/route", json=dict(body, latency_budget_ms=500.0)).status_code == 200
+
+
+def test_default_budget_above_the_limit_is_a_settings_error():
+    with pytest.raises(ValueError, match="UAV_ROUTE_MAX_BUDGET_MS"):
+        Settings(default_budget_ms=2000.0, max_budget_ms=1000.0)

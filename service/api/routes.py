@@ -246,6 +246,13 @@ def _route(
             422, "the uav/charger parameters are out of any usable range", "invalid_instance"
         ) from None
     budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
+    if budget_ms > settings.max_budget_ms:
+        raise ApiError(
+            422,
+            f"latency_budget_ms: {budget_ms:g} ms is above this server's limit of {settings.max_budget_ms:g} ms",
+            "budget_limit",
+            "latency_budget_ms",
+        )
     try:
         elapsed_ms = (time.perf_counter() - started) * 1000.0
         spend_ms = planner_budget_ms(budget_ms, elapsed_ms, parsed.instance.n_points)

@@ -25,6 +25,9 @@ class Settings(BaseSettings):
         default=None, ge=1, le=1024, description="requests planned at once; default cores // threads"
     )
     default_budget_ms: float = Field(default=200.0, gt=0, le=60000)
+    max_budget_ms: float = Field(
+        default=10000.0, gt=0, le=60000, description="larger latency_budget_ms requests are refused (422)"
+    )
     max_points: int = Field(default=1000, ge=1, le=100_000)
     max_body_bytes: int = Field(default=1_048_576, ge=1024)
     body_timeout_s: float = Field(default=10.0, gt=0, le=600, description="408 when the body takes longer")
@@ -39,7 +42,12 @@ class Settings(BaseSettings):
     log_level: str = "info"
 
     @model_validator(mode="after")
-    def _check_api_key(self) -> Settings:
+    def _check_consistency(self) -> Settings:
+        if self.default_budget_ms > self.max_budget_ms:
+            raise ValueError(
+                f"UAV_ROUTE_DEFAULT_BUDGET_MS ({self.default_budget_ms:g}) is above "
+                f"UAV_ROUTE_MAX_BUDGET_MS ({self.max_budget_ms:g})"
+            )
         if self.api_key is not None and self.api_key_file is not None:
             raise ValueError("set UAV_ROUTE_API_KEY or UAV_ROUTE_API_KEY_FILE, not both")
         if self.api_key is not None and not self.api_key.get_secret_value().strip():
