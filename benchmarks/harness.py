@@ -143,6 +143,7 @@ class Summary:
     mean_trips: float | None
     fallbacks: int
     strategies: str  # what the planner reported it ran, with counts
+    within_budget_pct: float | None = None  # runs whose wall time was at most the budget (budgeted methods)
 
 
 def summarise(rows: list[Row], method_order: list[str] | None = None) -> list[Summary]:
@@ -171,6 +172,9 @@ def summarise(rows: list[Row], method_order: list[str] | None = None) -> list[Su
                 mean_wall_ms=float(walls.mean()),
                 p95_wall_ms=float(np.percentile(walls, 95)),
                 max_wall_ms=float(walls.max()),
+                within_budget_pct=None
+                if members[0].budget_ms is None
+                else float(np.mean(walls <= members[0].budget_ms) * 100.0),
                 mean_cpu_ms=statistics.fmean(r.cpu_ms for r in members)
                 if all(r.cpu_ms is not None for r in members)
                 else None,

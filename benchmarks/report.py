@@ -36,7 +36,10 @@ def _quality_cell(s: Summary | None, cell_instances: int) -> str:
 def _wall_cell(s: Summary | None) -> str:
     if s is None:
         return ""
-    return f"{s.mean_wall_ms:.1f}" if s.mean_wall_ms < 100 else f"{s.mean_wall_ms:.0f}"
+    cell = f"{s.mean_wall_ms:.1f}" if s.mean_wall_ms < 100 else f"{s.mean_wall_ms:.0f}"
+    if s.within_budget_pct is not None:
+        cell += f" ({s.within_budget_pct:.0f} %)"
+    return cell
 
 
 def markdown_tables(summaries: list[Summary], method_order: list[str], set_name: str = "all") -> str:
@@ -69,7 +72,14 @@ def markdown_tables(summaries: list[Summary], method_order: list[str], set_name:
             + " |"
             for m in methods
         ]
-        lines += ["", f"**Preset `{preset}`: mean wall time per instance (ms)**", "", header, rule]
+        lines += [
+            "",
+            f"**Preset `{preset}`: mean wall time per instance (ms; budgeted methods: share of runs "
+            "within the budget)**",
+            "",
+            header,
+            rule,
+        ]
         lines += [
             f"| {m} | " + " | ".join(_wall_cell(cells.get((preset, n, m))) for n in sizes) + " |"
             for m in methods

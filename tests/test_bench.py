@@ -67,6 +67,9 @@ def test_cw_and_pyvrp_rows_are_feasible_and_gaps_are_to_the_best():
     summary = {(s.set_name, s.method): s for s in summarise(rows, [m.name for m in methods])}
     assert summary[("all", "cw")].instances == 2 and summary[("all", "pyvrp@50ms")].solved == 2
     assert summary[("all", "pyvrp@50ms")].mean_wall_ms < 1000.0
+    walls = [r.wall_ms for r in rows if r.method == "pyvrp@50ms"]
+    assert summary[("all", "pyvrp@50ms")].within_budget_pct == 100.0 * np.mean(np.array(walls) <= 50.0)
+    assert summary[("all", "cw")].within_budget_pct is None
 
 
 class BrokenRunner(Runner):
