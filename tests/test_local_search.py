@@ -12,7 +12,13 @@ from numpy.testing import assert_allclose
 from service.core import Instance, UavParams
 from service.core.trips import order_trips, trip_distances_m, trips_mission_time_s
 from service.solvers.clarke_wright import clarke_wright_trips
-from service.solvers.local_search import SearchStats, local_search, refine, refine_with_pyvrp
+from service.solvers.local_search import (
+    SearchStats,
+    cold_start_pays,
+    local_search,
+    refine,
+    refine_with_pyvrp,
+)
 from tests.conftest import LIMITED_CHARGER, uniform_instance
 
 DEADLINE_MARGIN_S = 0.05
@@ -172,3 +178,29 @@ def test_refine_rejects_unknown_methods():
     instance = uniform_instance(5, seed=0)
     with pytest.raises(ValueError, match="unknown refine method 'fast'"):
         refine(instance, [[1, 2, 3, 4, 5]], time.perf_counter() + 1, method="fast")
+
+
+def test_a_long_refinement_also_runs_pyvrp_from_its_own_start(monkeypatch):
+    import service.solvers.pyvrp_adapter as adapter
+
+    instance = uniform_instance(60, seed=8)
+    assert cold_start_pays(instance, time.perf_counter() + 0.6)
+    assert not cold_start_pays(instance, time.perf_counter() + 0.2)
+    assert not cold_start_pays(uniform_instance(1000, seed=8), time.perf_counter() + 0.6)
+    calls = []
+    real = adapter.run_pyvrp
+
+    def spy(instance, deadline, seed=0, initial_routes=None, **kwargs):
+        calls.append(initial_routes is not None and len(initial_routes) > 0)
+        return real(instance, deadline, seed, initial_routes, **kwargs)
+
+    monkeypatch.setattr(adapter, "run_pyvrp", spy)
+    start = clarke_wright_trips(instance)
+    began = time.perf_counter()
+    trips = refine(instance, start, began + 0.6, method="auto")
+    assert time.perf_counter() - began < 0.6 + DEADLINE_MARGIN_S
+    assert calls == [False, True]  # its own start for half the time, then warm from the better
+    assert_feasible_trips(instance, trips)
+    assert trips_mission_time_s(instance, trips) <= trips_mission_time_s(
+        instance, order_trips(instance, start)
+    )

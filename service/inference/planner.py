@@ -114,9 +114,10 @@ class PlannerSettings:
     sector_points: int = 150  # decomposition above the trained size
     refine_method: str = "auto"
     # refinement runs to the deadline, but PyVRP stops after max(this, per point x n) without
-    # a better route (small instances converge in a few ms: no need to hold the answer)
+    # a better route: small instances converge in a few ms and need not wait for the deadline,
+    # while from n ~ 100 on PyVRP still finds better routes after long plateaus
     refine_patience_min_ms: float = 50.0
-    refine_patience_ms_per_point: float = 2.0
+    refine_patience_ms_per_point: float = 10.0
     classical_candidate: bool = True  # auto also scores Clarke-Wright and refines the better start
     search_if_within: float = 0.10  # search only when greedy is within this of Clarke-Wright
     max_greedy_share: float = 0.5  # with refinement, greedy must fit this share of the budget

@@ -412,7 +412,7 @@ def refine_with_pyvrp(
     return seed_trips
 
 
-PYVRP_OVERRUN_S = 0.002  # PyVRP checks its stop between iterations: ~1-2 ms late at n = 200
+PYVRP_OVERRUN_S = 0.0035  # PyVRP checks its stop between iterations: up to ~3 ms late at n = 200
 
 
 def pyvrp_setup_s(n_points: int) -> float:
@@ -438,7 +438,8 @@ def refine(
 
     "numpy": our local search; "pyvrp": PyVRP seeded with the trips; "auto": our local
     search to a local optimum, then PyVRP seeded with it for the time left when that
-    is long enough to pay for PyVRP's set-up. PyVRP stops early after `patience_s`
+    is long enough to pay for PyVRP's set-up (with 0.4 s or more, PyVRP first runs from
+    its own start for half of it, and the better route seeds the second half). PyVRP stops early after `patience_s`
     without improvement (None: it runs to the deadline).
     """
     if method not in REFINE_METHODS:
@@ -447,14 +448,48 @@ def refine(
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
     improved = local_search(instance, trips, deadline, seed=seed)
     if method == "auto":
+        if cold_start_pays(instance, deadline):
+            improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s)
         return refine_with_pyvrp(instance, improved, deadline, seed, patience_s)
     return improved
 
 
+COLD_START_MIN_S = 0.4  # below this much PyVRP time a warm start alone does better (measured)
+
+
+def cold_start_pays(instance: Instance, deadline: float) -> bool:
+    """Long budgets: half of PyVRP's time from its own start, then warm from the better route.
+
+    A warm start from Clarke-Wright + local search keeps its number of trips (one trip too
+    many at a corner base costs ~8 %), which PyVRP's own construction avoids; measured at
+    n = 100-200 with 1 s, the two halves give 0.4-0.7 % from the best known against 0.8-1.5 %
+    for the warm start alone. PyVRP's construction (~0.2 ms per point) cannot be cut short.
+    """
+    left_s = deadline - PYVRP_OVERRUN_S - time.perf_counter()
+    return left_s >= max(COLD_START_MIN_S, 8 * 2.5e-4 * instance.n_points) and not cancelled()
+
+
+def _better_of_a_cold_start(
+    instance: Instance, trips: list[list[int]], deadline: float, seed: int, patience_s: float | None
+) -> list[list[int]]:
+    """PyVRP from its own start for half the time left; the better (mission time) of it and `trips`."""
+    from service.solvers.pyvrp_adapter import run_pyvrp
+
+    now = time.perf_counter()
+    middle = now + (deadline - PYVRP_OVERRUN_S - now) / 2.0
+    run = run_pyvrp(instance, middle, seed=seed, patience_s=patience_s)
+    if run.trips is None:
+        return trips
+    cold = order_trips(instance, run.trips)
+    return cold if trips_mission_time_s(instance, cold) < trips_mission_time_s(instance, trips) else trips
+
+
 __all__ = [
+    "COLD_START_MIN_S",
     "PYVRP_OVERRUN_S",
     "REFINE_METHODS",
     "SearchStats",
+    "cold_start_pays",
     "local_search",
     "pyvrp_setup_s",
     "pyvrp_worthwhile",
