@@ -220,7 +220,7 @@ def test_sigterm_lets_in_flight_requests_finish_then_exits_0(servers):
 
 def test_sigterm_cuts_requests_longer_than_the_shutdown_timeout(tmp_path):
     """UAV_ROUTE_SHUTDOWN_TIMEOUT_S bounds the stop: a 20 s request is cancelled, planning too."""
-    env = {**server_env(), "UAV_ROUTE_SHUTDOWN_TIMEOUT_S": "1"}
+    env = {**server_env(), "UAV_ROUTE_SHUTDOWN_TIMEOUT_S": "1", "UAV_ROUTE_MAX_BUDGET_MS": "60000"}
     server = Server(SPINNING, tmp_path, env=env)
     try:
         server.wait_ready()
