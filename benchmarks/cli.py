@@ -7,7 +7,10 @@ Suites set the defaults; every flag overrides its part:
   also at 10 s on the first instances of each cell;
 - `large` (issue 9): n = 500, 1000, uniform and clustered, greedy, auto and PyVRP at
   100 and 300 ms, Clarke-Wright with and without our local search;
-- `quick`: n = 20 and 50, one instance per cell, budgets 10 and 50 ms, no 10 s runs.
+- `quick`: n = 20 and 50, one instance per cell, budgets 10 and 50 ms, no 10 s runs;
+- `policy` (issue 3): the policy alone (greedy, multistart over the 8 symmetries) against
+  PyVRP with 10 s and Clarke-Wright on uniform instances, base at the centre, paper preset,
+  n = 20 to 200.
 
 Writes raw.csv (one row per method and instance), summary.csv, results.md and one
 gap-against-latency PNG per size into --out (default benchmarks/results/<suite>).
@@ -58,6 +61,17 @@ SUITES = {
         "long_budget_ms": 0,
         "instances": 1,
         "instances_above_100": 1,
+        "long_instances": 0,
+    },
+    "policy": {
+        "sizes": [20, 50, 100, 150, 200],
+        "sets": ["uniform-centre"],
+        "presets": ["paper"],
+        "methods": ["greedy", "multistart", "cw", "pyvrp"],
+        "budgets": [10000],
+        "long_budget_ms": 0,
+        "instances": 4,
+        "instances_above_100": 3,
         "long_instances": 0,
     },
 }

@@ -1,10 +1,11 @@
 #!/bin/sh
-# The full benchmark run behind BENCHMARKS.md (about 25 minutes on 2 cores; run it on an idle machine).
+# The full benchmark run behind BENCHMARKS.md (about 30 minutes on 2 cores; run it on an idle machine).
 set -e
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 mkdir -p benchmarks/results && lscpu > benchmarks/results/lscpu.txt
 $PY -m benchmarks --suite tables "$@"
 $PY -m benchmarks --suite large "$@"
+$PY -m benchmarks --suite policy "$@"
 $PY benchmarks/load.py
 $PY -m benchmarks.writeup

@@ -119,12 +119,13 @@ def build(results: Path, notes: Path | None) -> str:
         "```sh",
         "uav-route bench                       # suite `tables`: n = 20..200 -> benchmarks/results/tables/",
         "uav-route bench --suite large         # issue 9: n = 500, 1000 -> benchmarks/results/large/",
+        "uav-route bench --suite policy        # issue 3: the policy alone vs PyVRP 10 s -> benchmarks/results/policy/",
         "python benchmarks/load.py             # HTTP load -> benchmarks/results/load/",
         "python -m benchmarks.writeup          # this file",
         "uav-route bench --quick               # a smoke run in about a minute",
         "```",
         "",
-        "`benchmarks/run_full.sh` runs the first four in order.",
+        "`benchmarks/run_full.sh` runs the first five in order.",
         "",
         "## Setting",
         "",
@@ -177,6 +178,7 @@ def build(results: Path, notes: Path | None) -> str:
     for suite, title in (
         ("tables", "n = 20 to 200 (the paper's sizes)"),
         ("large", "Large missions, n = 500 and 1000 (issue 9)"),
+        ("policy", "The policy alone against PyVRP with 10 s (issue 3)"),
     ):
         path = results / suite / "results.md"
         if not path.is_file():
