@@ -35,9 +35,13 @@ from model_export.rollout import PolicyRollout
 
 @dataclass
 class Phase:
+    """A stretch of the curriculum: sizes drawn uniformly from [n_min, n_max] for `minutes`
+    of optimiser time, at learning rate `lr` (None: the config's)."""
+
     n_min: int
     n_max: int
     minutes: float
+    lr: float | None = None
 
 
 @dataclass
@@ -263,6 +267,9 @@ class Trainer:
             phase = self.phase_now()
             if phase is None or (cfg.max_steps is not None and self.step >= cfg.max_steps):
                 break
+            lr = cfg.lr if phase.lr is None else phase.lr
+            for group in self.optimizer.param_groups:
+                group["lr"] = lr
             start = time.perf_counter()
             window.append(self.train_step(phase))
             took = time.perf_counter() - start
@@ -361,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
             setattr(cfg, name, getattr(args, name))
     if args.minutes is not None:
         total = sum(p.minutes for p in cfg.phases)
-        cfg.phases = [Phase(p.n_min, p.n_max, p.minutes * args.minutes / total) for p in cfg.phases]
+        cfg.phases = [Phase(p.n_min, p.n_max, p.minutes * args.minutes / total, p.lr) for p in cfg.phases]
     Trainer(cfg, resume=args.resume).run()
     return 0
 

@@ -48,6 +48,15 @@ def test_a_few_steps_write_log_checkpoints_and_resume(tmp_path, baseline):
     assert resumed.step == 6
 
 
+def test_a_phase_can_set_its_own_learning_rate(tmp_path):
+    cfg = _tiny_config(tmp_path / "run")
+    cfg.phases = [Phase(6, 10, 1e-9), Phase(6, 10, 10.0, lr=3e-5)]  # the first phase ends at once
+    trainer = Trainer(cfg)
+    trainer.run()
+    assert [g["lr"] for g in trainer.optimizer.param_groups] == [3e-5]
+    assert TrainConfig.from_dict(cfg.to_dict()).phases[1].lr == 3e-5
+
+
 def test_onnx_matches_torch_log_probs(tmp_path):
     torch.manual_seed(0)
     policy = AttentionPolicy().eval()
