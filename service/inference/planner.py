@@ -5,12 +5,17 @@
 - `decoding="auto"`: greedy first (one batched pass) and Clarke-Wright (~1 ms per 50
   points) as a second start; when greedy is within `search_if_within` of it, the largest
   policy search the calibrated cost model says fits half of what is left (multistart
-  over the 8 symmetric transforms, multistart without them, or sampling); then local
-  search (`refine`) from the best start to the deadline. When the predicted greedy time
+  over the 8 symmetric transforms, multistart without them, or sampling); then
+  refinement from the best start to the deadline (`service.solvers.local_search.refine`:
+  our local search, then PyVRP warm-started with its result; with 0.4 s or more left,
+  PyVRP first runs from its own start for half of it; PyVRP stops early after
+  max(50 ms, 10 ms per point) without a better route). When the predicted greedy time
   does not fit `max_greedy_share` of the budget (all of it without refinement),
   Clarke-Wright + refine answers instead (`fallback: true`, with the reason); so it does
   when the manifest's validation says the model is behind Clarke-Wright
-  at the validated size nearest n (`policy_gap_limit_pct`): explicit strategies still use it.
+  at the validated size nearest n (`policy_gap_limit_pct`), or when the budget fits
+  greedy but no multistart search and greedy alone is behind: explicit strategies still
+  use the model.
 - An explicit strategy runs alone (no local search unless `refine` is true), still
   bounded by the budget (anytime: the best found so far, `truncated` when cut short).
 - Outside the trained range (n below it, R/s outside it) Clarke-Wright + refine answers
