@@ -15,10 +15,10 @@ from service.inference.decoding import (
     BeamSearch,
     DecodeContext,
     Greedy,
-    MatrixState,
     Multistart,
     Sampling,
     _Rollouts,
+    initial_state,
     row_mission_times,
 )
 from service.inference.onnx_policy import OnnxPolicy
@@ -109,12 +109,12 @@ def test_a_past_deadline_still_returns_a_feasible_route(policy):
 
 
 def test_matrix_state_masks_match_decoding_state_exactly():
-    """The hot-path state (in place and immutable) applies DecodingState's rule bit for bit."""
+    """Precomputed distances and the in-place hot path apply DecodingState's rule bit for bit."""
     instance = tight_instance(40, 9)
     batch = RoutingBatch.whole(instance)
     rows = 6
     reference = DecodingState.initial(batch.coords_m[0], batch.max_trip_m, rows)
-    immutable = MatrixState.start(batch, np.zeros(rows, dtype=np.int64))
+    immutable = initial_state(batch, np.zeros(rows, dtype=np.int64))
     live = _Rollouts(immutable)
     rng = np.random.default_rng(0)
     while not reference.finished.all():

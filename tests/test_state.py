@@ -1,5 +1,7 @@
 """The decoder's feasibility mask (paper section IV-B) on hand-made instances."""
 
+from dataclasses import replace
+
 import numpy as np
 
 from service.core import Instance, evaluate_route
@@ -55,3 +57,30 @@ def test_random_masked_rollouts_are_feasible_routes():
     for route, length in zip(routes_from_steps(np.stack(steps, axis=1)), state.length):
         ev = evaluate_route(inst, route)
         assert np.isclose(ev.distance_m, length)
+
+
+def test_precomputed_distances_of_several_problems_give_the_same_masks_and_lengths():
+    rng = np.random.default_rng(5)
+    coords = rng.uniform(-1.0, 1.0, (2, 9, 2))
+    coords[:, 0] = 0.0
+    group = np.array([0, 1, 1, 0])
+    distance = np.hypot(*np.moveaxis(coords[:, :, None, :] - coords[:, None, :, :], -1, 0))
+    plain = DecodingState.initial(coords[group], 3.0)
+    matrix = replace(
+        DecodingState.initial(coords[group], 3.0),
+        coords=coords,
+        depot_distance=distance[group, 0, :],
+        distance=distance,
+        group=group,
+    )
+    while not plain.finished.all():
+        mask = plain.mask()
+        np.testing.assert_array_equal(matrix.mask(), mask)
+        choice = np.array([rng.choice(np.flatnonzero(m)) for m in mask])
+        plain, matrix = plain.update(choice), matrix.update(choice)
+        np.testing.assert_allclose(matrix.length, plain.length, rtol=1e-15)
+        order = rng.permutation(4)  # beams re-index their parents
+        plain, matrix = plain.take(order), matrix.take(order)
+        group = group[order]
+        np.testing.assert_array_equal(matrix.group, group)
+        np.testing.assert_array_equal(matrix.visited, plain.visited)

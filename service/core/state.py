@@ -9,7 +9,7 @@ the policy's normalised frame).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -27,6 +27,11 @@ class DecodingState:
     visited: np.ndarray  # (B, N+1) bool; column 0 stays False
     n_visited: np.ndarray  # (B,) int64
     length: np.ndarray  # (B,) total distance flown so far
+    # optional precomputed distances of G problems (the decoder's hot path): `distance[g, i, j]`
+    # equals what distances_from_current computes; `coords` is then (G, N+1, 2), `group` (B,)
+    # gives each row's problem and `depot_distance` is (1, N+1) or (B, N+1)
+    distance: np.ndarray | None = field(default=None, repr=False)
+    group: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def initial(cls, coords: np.ndarray, max_trip, batch_size: int | None = None) -> DecodingState:
@@ -66,6 +71,11 @@ class DecodingState:
         return self.all_visited & (self.current == 0)
 
     def distances_from_current(self) -> np.ndarray:
+        """(B, N+1): distance from each row's current node to every node."""
+        if self.distance is not None:
+            if self.distance.shape[0] == 1:
+                return self.distance[0, self.current]
+            return self.distance[self.group, self.current]
         rows = np.arange(self.batch_size) if self.coords.shape[0] > 1 else 0
         here = self.coords[rows, self.current]
         return np.hypot(*np.moveaxis(self.coords - here[:, None, :], -1, 0))
@@ -84,7 +94,12 @@ class DecodingState:
         """State after moving every rollout to its selected node."""
         selected = np.asarray(selected, dtype=np.int64)
         rows = np.arange(self.batch_size)
-        step = self.distances_from_current()[rows, selected]
+        if self.distance is None:
+            step = self.distances_from_current()[rows, selected]
+        elif self.distance.shape[0] == 1:
+            step = self.distance[0, self.current, selected]
+        else:
+            step = self.distance[self.group, self.current, selected]
         at_base = selected == 0
         visited = self.visited.copy()
         newly = (~at_base) & (~visited[rows, selected])
@@ -102,16 +117,20 @@ class DecodingState:
     def take(self, index) -> DecodingState:
         """Rows of the batch, e.g. the parents of the surviving beams."""
         index = np.asarray(index, dtype=np.int64)
-        shared = self.coords.shape[0] == 1
-        return DecodingState(
-            coords=self.coords if shared else self.coords[index],
-            depot_distance=self.depot_distance if shared else self.depot_distance[index],
+        coords_per_row = self.group is None and self.coords.shape[0] > 1
+        return replace(
+            self,
+            coords=self.coords[index] if coords_per_row else self.coords,
+            depot_distance=self.depot_distance[index]
+            if self.depot_distance.shape[0] > 1
+            else self.depot_distance,
             max_trip=self.max_trip[index],
             current=self.current[index],
             remaining=self.remaining[index],
             visited=self.visited[index],
             n_visited=self.n_visited[index],
             length=self.length[index],
+            group=None if self.group is None else self.group[index],
         )
 
 

@@ -104,100 +104,26 @@ class DecodingStrategy(Protocol):
 # --------------------------------------------------------------------------- rollout engine
 
 
-@dataclass(frozen=True)
-class MatrixState(DecodingState):
-    """DecodingState over G problems whose distances come from precomputed matrices.
-
-    `coords` is (G, N+1, 2) here and `group` gives each row's problem. `distance[g, i, j]`
-    is computed as `DecodingState.distances_from_current` computes it, and `mask`/`update`
-    apply the same rules with the same floating-point operations, so masks and lengths are
-    bit-identical to DecodingState's (tests/test_inference_decoding.py checks it); this only
-    saves recomputing distances and copies in the per-step hot path.
-    """
-
-    distance: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]  # (G, N+1, N+1)
-    group: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]  # (B,)
-
-    @classmethod
-    def start(cls, batch: RoutingBatch, group_of_row: np.ndarray) -> MatrixState:
-        """Every rollout at the base with a full range; dummy nodes already visited."""
-        group_of_row = np.asarray(group_of_row, dtype=np.int64)
-        rows = len(group_of_row)
-        depot = batch.distance_m[:, 0, :]
-        max_trip = np.full(rows, batch.max_trip_m)
-        visited = batch.padding[group_of_row].copy()
-        return cls(
-            coords=batch.coords_m,
-            depot_distance=depot if batch.groups == 1 else depot[group_of_row],
-            max_trip=max_trip,
-            current=np.zeros(rows, dtype=np.int64),
-            remaining=max_trip.copy(),
-            visited=visited,
-            n_visited=visited.sum(axis=1).astype(np.int64),
-            length=np.zeros(rows),
-            distance=batch.distance_m,
-            group=group_of_row,
-        )
-
-    @property
-    def _shared(self) -> bool:
-        return self.distance.shape[0] == 1
-
-    def distances_from_current(self) -> np.ndarray:
-        if self._shared:
-            return self.distance[0, self.current]
-        return self.distance[self.group, self.current]
-
-    def mask(self) -> np.ndarray:
-        reach = self.distances_from_current() + self.depot_distance
-        slack = self.max_trip * MASK_RTOL
-        feasible = (~self.visited) & (reach <= (self.remaining + slack)[:, None])
-        feasible[:, 0] = (self.current != 0) | self.all_visited
-        return feasible
-
-    def update(self, selected) -> MatrixState:
-        selected = np.asarray(selected, dtype=np.int64)
-        rows = np.arange(len(selected))
-        if self._shared:
-            step = self.distance[0, self.current, selected]
-        else:
-            step = self.distance[self.group, self.current, selected]
-        at_base = selected == 0
-        visited = self.visited.copy()
-        newly = (~at_base) & (~visited[rows, selected])
-        visited[rows, selected] = True
-        visited[:, 0] = False
-        return MatrixState(
-            coords=self.coords,
-            depot_distance=self.depot_distance,
-            max_trip=self.max_trip,
-            current=selected,
-            remaining=np.where(at_base, self.max_trip, self.remaining - step),
-            visited=visited,
-            n_visited=self.n_visited + newly,
-            length=self.length + step,
-            distance=self.distance,
-            group=self.group,
-        )
-
-    def take(self, index) -> MatrixState:
-        index = np.asarray(index, dtype=np.int64)
-        return MatrixState(
-            coords=self.coords,
-            depot_distance=self.depot_distance if self._shared else self.depot_distance[index],
-            max_trip=self.max_trip[index],
-            current=self.current[index],
-            remaining=self.remaining[index],
-            visited=self.visited[index],
-            n_visited=self.n_visited[index],
-            length=self.length[index],
-            distance=self.distance,
-            group=self.group[index],
-        )
-
-
-def initial_state(batch: RoutingBatch, group_of_row: np.ndarray) -> MatrixState:
-    return MatrixState.start(batch, group_of_row)
+def initial_state(batch: RoutingBatch, group_of_row: np.ndarray) -> DecodingState:
+    """Every rollout (row g of `group_of_row`: a problem of the batch) at the base with a full
+    range, dummy nodes already visited; distances from the batch's precomputed matrices."""
+    group_of_row = np.asarray(group_of_row, dtype=np.int64)
+    rows = len(group_of_row)
+    depot = batch.distance_m[:, 0, :]
+    max_trip = np.full(rows, batch.max_trip_m)
+    visited = batch.padding[group_of_row].copy()
+    return DecodingState(
+        coords=batch.coords_m,
+        depot_distance=depot if batch.groups == 1 else depot[group_of_row],
+        max_trip=max_trip,
+        current=np.zeros(rows, dtype=np.int64),
+        remaining=max_trip.copy(),
+        visited=visited,
+        n_visited=visited.sum(axis=1).astype(np.int64),
+        length=np.zeros(rows),
+        distance=batch.distance_m,
+        group=group_of_row,
+    )
 
 
 def _forced(mask: np.ndarray) -> bool:
@@ -222,17 +148,17 @@ def _count_moves(mask: np.ndarray) -> np.ndarray:
 
 
 class _Rollouts:
-    """The per-step hot path: MatrixState's rules on arrays updated in place.
+    """The per-step hot path: DecodingState's rules on arrays updated in place.
 
     Keeps `unvisited` (column 0 unused: the base's mask entry is always set explicitly) and
     writes masks into a caller's buffer (the decoder's bound input). `state` gives an
-    immutable MatrixState snapshot (for completion, scoring, tests).
+    immutable DecodingState snapshot (for completion, scoring, tests).
     """
 
-    def __init__(self, state: MatrixState):
+    def __init__(self, state: DecodingState):
         self.state0 = state
         self.distance = state.distance
-        self.shared = state._shared
+        self.shared = state.distance.shape[0] == 1
         self.group = state.group
         self.depot = state.depot_distance
         self.max_trip = state.max_trip
@@ -296,10 +222,10 @@ class _Rollouts:
         self._dist = None
 
     @property
-    def state(self) -> MatrixState:
+    def state(self) -> DecodingState:
         visited = ~self.unvisited
         visited[:, 0] = False
-        return MatrixState(
+        return DecodingState(
             coords=self.state0.coords,
             depot_distance=self.depot,
             max_trip=self.max_trip,
@@ -317,7 +243,7 @@ class _Rollouts:
 class _Run:
     """A batch of rollouts: their state, the nodes chosen so far, and the problem of each row."""
 
-    state: MatrixState
+    state: DecodingState
     steps: list[np.ndarray]
     group_of_row: np.ndarray
 
@@ -441,7 +367,7 @@ def _single_greedy(context: DecodeContext, cache: EncoderCache, deadline: float)
         steps.append(node)
     visited = ~unvisited
     visited[0] = False
-    state = MatrixState(
+    state = DecodingState(
         coords=start.coords,
         depot_distance=start.depot_distance,
         max_trip=start.max_trip,
@@ -475,7 +401,7 @@ def sampling_choice(rng: np.random.Generator):
     return choose
 
 
-def complete_nearest(state: MatrixState) -> list[np.ndarray]:
+def complete_nearest(state: DecodingState) -> list[np.ndarray]:
     """Finish rollouts greedily by distance: the nearest feasible point, else the base."""
     live = _Rollouts(state)
     steps = []
