@@ -333,7 +333,7 @@ def _single_greedy(context: DecodeContext, cache: EncoderCache, deadline: float)
         stepper.last_node.reshape(-1),
         stepper.remaining.reshape(-1),
     )
-    reach = np.empty(len(depot))
+    reach_from = distance + depot  # [i, j]: d(i, j) + d(j, 0), the same additions as a step's
     steps: list[int] = []
     clock = _Clock(deadline)
     done = True
@@ -341,8 +341,7 @@ def _single_greedy(context: DecodeContext, cache: EncoderCache, deadline: float)
         if not clock.may_step():
             done = False
             break
-        np.add(distance[current], depot, out=reach)
-        np.less_equal(reach, remaining + slack, out=mask)
+        np.less_equal(reach_from[current], remaining + slack, out=mask)
         mask &= unvisited
         mask[0] = current != 0 or n_visited >= points
         moves = np.count_nonzero(mask)
