@@ -437,29 +437,30 @@ class RoutePlanner:
             outcome = self._refined(instance, outcome, deadline)
         return outcome
 
-    def _multistart_ms(self, batch: RoutingBatch) -> float:
-        """Predicted time (with the safety factor) of multistart without augmentation."""
+    def _multistart_ms(
+        self, batch: RoutingBatch, transforms: int = 1, rollout_steps: float | None = None
+    ) -> float:
+        """Predicted time (with the safety factor) of multistart over `transforms` symmetric
+        maps, for rollouts of `rollout_steps` steps (default: the cost model's greedy length)."""
         costs = self.costs
-        steps = 1.15 * (costs.steps_per_point * (batch.n_nodes - 1)) + 2
-        rows = batch.groups * (batch.n_nodes - 1)
-        return self.settings.safety * steps * costs.step_ms(rows, batch.n_nodes)
+        groups, nodes = batch.groups, batch.n_nodes
+        if rollout_steps is None:
+            rollout_steps = costs.steps_per_point * (nodes - 1)
+        steps = 1.15 * rollout_steps + 2
+        rows = groups * transforms * (nodes - 1)
+        enc = costs.encoder_ms(groups * (transforms - 1), nodes) if transforms > 1 else 0.0
+        return self.settings.safety * (enc + steps * costs.step_ms(rows, nodes))
 
     def _choose_search(self, batch: RoutingBatch, budget_ms: float, steps: float, seed: int = 0):
         """The largest search predicted (with the safety factor) to fit `budget_ms`, or None."""
         costs, settings = self.costs, self.settings
         groups, nodes = batch.groups, batch.n_nodes
         points = nodes - 1
-        steps = 1.15 * steps + 2
-
-        def predicted(transforms: int, rows_per_cache: int) -> float:
-            rows = groups * transforms * rows_per_cache
-            enc = costs.encoder_ms(groups * (transforms - 1), nodes) if transforms > 1 else 0.0
-            return settings.safety * (enc + steps * costs.step_ms(rows, nodes))
-
         if points >= 2:
             for augment in (True, False):
-                if predicted(8 if augment else 1, points) <= budget_ms:
+                if self._multistart_ms(batch, 8 if augment else 1, steps) <= budget_ms:
                     return Multistart(augment=augment)
+        steps = 1.15 * steps + 2
         per_sample = settings.safety * steps * costs.step[1] * groups * nodes
         fixed = settings.safety * steps * costs.step[0]
         samples = int((budget_ms - fixed) / per_sample) if per_sample > 0 else 0

@@ -40,6 +40,8 @@ NUM_NEIGHBOURS = 10
 RANGE_GUARD_M = 1e-6
 MIN_GAIN_M = 1e-7
 REFINE_METHODS = ("auto", "numpy", "pyvrp")
+PYVRP_OVERRUN_S = 0.0035  # PyVRP checks its stop between iterations: up to ~3 ms late at n = 200
+COLD_START_MIN_S = 0.4  # below this much PyVRP time a warm start alone does better (measured)
 
 
 @dataclass
@@ -412,9 +414,6 @@ def refine_with_pyvrp(
     return seed_trips
 
 
-PYVRP_OVERRUN_S = 0.0035  # PyVRP checks its stop between iterations: up to ~3 ms late at n = 200
-
-
 def pyvrp_setup_s(n_points: int) -> float:
     """PyVRP's set-up time (data, neighbours, operators): ~0.7 ms at n = 20, ~35 ms at
     n = 1000 on an idle core; with margin."""
@@ -439,8 +438,8 @@ def refine(
     "numpy": our local search; "pyvrp": PyVRP seeded with the trips; "auto": our local
     search to a local optimum, then PyVRP seeded with it for the time left when that
     is long enough to pay for PyVRP's set-up (with 0.4 s or more, PyVRP first runs from
-    its own start for half of it, and the better route seeds the second half). PyVRP stops early after `patience_s`
-    without improvement (None: it runs to the deadline).
+    its own start for half of it, and the better route seeds the second half). PyVRP
+    stops early after `patience_s` without improvement (None: it runs to the deadline).
     """
     if method not in REFINE_METHODS:
         raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
@@ -452,9 +451,6 @@ def refine(
             improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s)
         return refine_with_pyvrp(instance, improved, deadline, seed, patience_s)
     return improved
-
-
-COLD_START_MIN_S = 0.4  # below this much PyVRP time a warm start alone does better (measured)
 
 
 def cold_start_pays(instance: Instance, deadline: float) -> bool:
