@@ -7,12 +7,18 @@ Files written to the output directory:
   remaining_range (B, R), mask (B, R, N+1) bool -> log_probs (B, R, N+1);
 - `policy.pt`: the torch weights and config (for resuming / fine-tuning);
 - `manifest.json`: opset, input/output names, normalisation, training config and
-  duration, validation figures, and the sha256 of every file.
+  duration, validation figures, and the sha256 of every file;
+- with `--trainer-state`: `trainer_state.pt` (the checkpoint itself, to resume from) and
+  `train_log.csv` + `train_curve.png` from the run's full history (`--history-from`, e.g.
+  last.pt, which may have run past the exported best epoch), their sha256 under
+  `training_files` (not needed for serving, so the server does not check them).
 """
 
 from __future__ import annotations
 
+import csv
 import json
+import shutil
 import time
 from pathlib import Path
 
@@ -102,6 +108,25 @@ def export_policy(
     return manifest
 
 
+def write_training_files(checkpoint: str | Path, history: list[dict], out_dir: str | Path) -> dict:
+    """Copy the trainer checkpoint next to the export, write its log and curve; {file: sha256, bytes}."""
+    from model_export.train import plot_curve
+
+    out = Path(out_dir)
+    shutil.copyfile(checkpoint, out / "trainer_state.pt")
+    names = ["trainer_state.pt"]
+    if history:
+        with (out / "train_log.csv").open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(history[0]))
+            writer.writeheader()
+            writer.writerows(history)
+        names.append("train_log.csv")
+        plot_curve(history, out / "train_curve.png")
+        if (out / "train_curve.png").exists():
+            names.append("train_curve.png")
+    return {f: {"sha256": sha256_file(out / f), "bytes": (out / f).stat().st_size} for f in names}
+
+
 def load_policy(checkpoint: str | Path) -> tuple[AttentionPolicy, dict]:
     """A policy from a trainer checkpoint (last.pt/best.pt) or an exported policy.pt."""
     state = torch.load(checkpoint, map_location="cpu", weights_only=False)
@@ -138,6 +163,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--version", default="0")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--notes", default="", help="free text for the manifest: machine, wall time, caveats")
+    parser.add_argument(
+        "--trainer-state",
+        action="store_true",
+        help="also copy the checkpoint as trainer_state.pt and write train_log.csv / train_curve.png",
+    )
+    parser.add_argument(
+        "--history-from",
+        help="checkpoint whose (longer) history goes into the log and curve; default: the checkpoint",
+    )
     args = parser.parse_args(argv)
     if args.untrained:
         torch.manual_seed(args.seed)
@@ -166,6 +200,19 @@ def main(argv: list[str] | None = None) -> int:
         history[-1] if history else {},
         trained_on_ranges(state.get("config")),
     )
+    if args.trainer_state:
+        if not args.checkpoint:
+            parser.error("--trainer-state needs a trainer checkpoint")
+        full = (
+            torch.load(args.history_from, map_location="cpu", weights_only=False)
+            if args.history_from
+            else state
+        )
+        full_history = full.get("history", [])
+        if full_history[: len(history)] != history:
+            parser.error(f"{args.history_from}: its history does not continue {args.checkpoint}'s")
+        manifest["training_files"] = write_training_files(args.checkpoint, full_history, args.out)
+        (Path(args.out) / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     print(json.dumps({k: manifest[k] for k in ("name", "version", "files")}, indent=2))
     return 0
 

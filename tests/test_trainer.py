@@ -15,6 +15,7 @@ ort = pytest.importorskip("onnxruntime")
 from model_export.export import export_policy, load_policy  # noqa: E402
 from model_export.model import AttentionPolicy, PolicyConfig  # noqa: E402
 from model_export.train import Phase, TrainConfig, Trainer  # noqa: E402
+from service.checksum import sha256_file  # noqa: E402
 
 SMALL = PolicyConfig(embed_dim=32, n_heads=4, n_layers=1, ff_dim=64)
 
@@ -46,6 +47,48 @@ def test_a_few_steps_write_log_checkpoints_and_resume(tmp_path, baseline):
     assert resumed.step == 4
     resumed.run()
     assert resumed.step == 6
+
+
+def test_export_cli_ships_the_trainer_state_log_and_curve(tmp_path):
+    import shutil
+
+    from model_export.export import main as export_main
+
+    cfg = _tiny_config(tmp_path / "run")
+    run = tmp_path / "run"
+    Trainer(cfg).run()
+    shutil.copyfile(run / "last.pt", tmp_path / "early.pt")  # 2 epochs
+    cfg.max_steps = 6
+    Trainer(cfg, resume=str(run / "last.pt")).run()  # last.pt: 3 epochs
+    out = tmp_path / "export"
+    args = [
+        str(run / "best.pt"),
+        "--out",
+        str(out),
+        "--trainer-state",
+        "--history-from",
+        str(run / "last.pt"),
+    ]
+    assert export_main(args) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert set(manifest["training_files"]) == {"trainer_state.pt", "train_log.csv", "train_curve.png"}
+    for name, entry in manifest["training_files"].items():
+        assert entry["sha256"] == sha256_file(out / name)
+    assert len((out / "train_log.csv").read_text().splitlines()) == 1 + 3  # header + last.pt's epochs
+    best = torch.load(run / "best.pt", map_location="cpu", weights_only=False)
+    assert manifest["validation"]["epoch"] == best["epoch"]
+    assert (out / "trainer_state.pt").read_bytes() == (run / "best.pt").read_bytes()
+    with pytest.raises(SystemExit):  # a history that does not continue the checkpoint's
+        export_main(
+            [
+                str(run / "last.pt"),
+                "--out",
+                str(out),
+                "--trainer-state",
+                "--history-from",
+                str(tmp_path / "early.pt"),
+            ]
+        )
 
 
 def test_a_phase_can_set_its_own_learning_rate(tmp_path):
@@ -134,6 +177,8 @@ def test_shipped_checkpoint_is_resumable_and_matches_its_export():
         assert torch.equal(a, b)
     manifest = json.loads((ckpt / "manifest.json").read_text())
     assert manifest["validation"]["epoch"] == state["epoch"]
+    for name, entry in manifest.get("training_files", {}).items():
+        assert entry["sha256"] == sha256_file(ckpt / name), name
 
 
 def test_cli_passes_train_flags_through(capsys):
