@@ -187,19 +187,25 @@ def test_a_long_refinement_also_runs_pyvrp_from_its_own_start(monkeypatch):
     assert cold_start_pays(instance, time.perf_counter() + 0.6)
     assert not cold_start_pays(instance, time.perf_counter() + 0.2)
     assert not cold_start_pays(uniform_instance(1000, seed=8), time.perf_counter() + 0.6)
-    calls = []
-    real = adapter.run_pyvrp
+    calls, setups = [], []
+    real, real_setup = adapter.run_pyvrp, adapter.pyvrp_setup
 
     def spy(instance, deadline, seed=0, initial_routes=None, **kwargs):
         calls.append(initial_routes is not None and len(initial_routes) > 0)
         return real(instance, deadline, seed, initial_routes, **kwargs)
 
+    def spy_setup(*args, **kwargs):
+        setups.append(real_setup(*args, **kwargs))
+        return setups[-1]
+
     monkeypatch.setattr(adapter, "run_pyvrp", spy)
+    monkeypatch.setattr(adapter, "pyvrp_setup", spy_setup)
     start = clarke_wright_trips(instance)
     began = time.perf_counter()
     trips = refine(instance, start, began + 0.6, method="auto")
     assert time.perf_counter() - began < 0.6 + DEADLINE_MARGIN_S
     assert calls == [False, True]  # its own start for half the time, then warm from the better
+    assert len(setups) == 1  # both halves share PyVRP's data, neighbours and operators
     assert_feasible_trips(instance, trips)
     assert trips_mission_time_s(instance, trips) <= trips_mission_time_s(
         instance, order_trips(instance, start)

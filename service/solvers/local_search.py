@@ -391,13 +391,19 @@ def total_distance_m(instance: Instance, trips) -> float:
 
 
 def refine_with_pyvrp(
-    instance: Instance, trips, deadline: float, seed: int = 0, patience_s: float | None = None
+    instance: Instance,
+    trips,
+    deadline: float,
+    seed: int = 0,
+    patience_s: float | None = None,
+    setup=None,
 ) -> list[list[int]]:
     """Seed PyVRP with `trips`, run it until `deadline`; the better (mission time) of seed and result.
 
     PyVRP's search stops `PYVRP_OVERRUN_S` before the deadline (its last iteration runs
     past it), or after `patience_s` without a better route (None: never). When too
-    little time is left to set PyVRP up, the seed comes back unchanged.
+    little time is left to set PyVRP up, the seed comes back unchanged. `setup`
+    (pyvrp_adapter.PyvrpSetup) reuses an earlier run's PyVRP data and local search.
     """
     from service.solvers.pyvrp_adapter import run_pyvrp
 
@@ -405,7 +411,9 @@ def refine_with_pyvrp(
     search_deadline = deadline - PYVRP_OVERRUN_S
     if not pyvrp_worthwhile(instance, search_deadline):
         return seed_trips
-    run = run_pyvrp(instance, search_deadline, seed=seed, initial_routes=seed_trips, patience_s=patience_s)
+    run = run_pyvrp(
+        instance, search_deadline, seed=seed, initial_routes=seed_trips, patience_s=patience_s, setup=setup
+    )
     if run.trips is None:
         return seed_trips
     found = order_trips(instance, run.trips)
@@ -447,9 +455,13 @@ def refine(
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
     improved = local_search(instance, trips, deadline, seed=seed)
     if method == "auto":
+        setup = None
         if cold_start_pays(instance, deadline):
-            improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s)
-        return refine_with_pyvrp(instance, improved, deadline, seed, patience_s)
+            from service.solvers.pyvrp_adapter import pyvrp_setup
+
+            setup = pyvrp_setup(instance, seed)  # one set-up for both halves
+            improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s, setup)
+        return refine_with_pyvrp(instance, improved, deadline, seed, patience_s, setup)
     return improved
 
 
@@ -466,14 +478,19 @@ def cold_start_pays(instance: Instance, deadline: float) -> bool:
 
 
 def _better_of_a_cold_start(
-    instance: Instance, trips: list[list[int]], deadline: float, seed: int, patience_s: float | None
+    instance: Instance,
+    trips: list[list[int]],
+    deadline: float,
+    seed: int,
+    patience_s: float | None,
+    setup=None,
 ) -> list[list[int]]:
     """PyVRP from its own start for half the time left; the better (mission time) of it and `trips`."""
     from service.solvers.pyvrp_adapter import run_pyvrp
 
     now = time.perf_counter()
     middle = now + (deadline - PYVRP_OVERRUN_S - now) / 2.0
-    run = run_pyvrp(instance, middle, seed=seed, patience_s=patience_s)
+    run = run_pyvrp(instance, middle, seed=seed, patience_s=patience_s, setup=setup)
     if run.trips is None:
         return trips
     cold = order_trips(instance, run.trips)

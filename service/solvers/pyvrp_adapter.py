@@ -161,6 +161,29 @@ class PyvrpRun:
     improvements: list[tuple[float, float]] = field(default_factory=list)
 
 
+@dataclass
+class PyvrpSetup:
+    """PyVRP's problem data, random number generator, local search (neighbours and
+    operators) and parameters for one instance: built once, reusable by several runs."""
+
+    data: ProblemData
+    rng: RandomNumberGenerator
+    ls: LocalSearch
+    params: SolveParams
+
+
+def pyvrp_setup(instance: Instance, seed: int = 0, num_neighbours: int = NUM_NEIGHBOURS) -> PyvrpSetup:
+    """Build PyVRP's data and local search for `instance` (~35 ms at n = 1000)."""
+    data = problem_data(instance)
+    rng = RandomNumberGenerator(seed=seed)
+    params = SolveParams()
+    ls = LocalSearch(data, rng, granular_neighbours(instance, num_neighbours), PerturbationManager())
+    for op in params.operators:
+        if op.supports(data):
+            ls.add_operator(op(data))
+    return PyvrpSetup(data, rng, ls, params)
+
+
 def run_pyvrp(
     instance: Instance,
     deadline: float,
@@ -170,24 +193,22 @@ def run_pyvrp(
     start: float | None = None,
     num_neighbours: int = NUM_NEIGHBOURS,
     patience_s: float | None = None,
+    setup: PyvrpSetup | None = None,
 ) -> PyvrpRun:
     """Run PyVRP's iterated local search until `deadline` (a time.perf_counter() value).
 
     As `pyvrp.solve`, but with our neighbour lists and a deadline-aware search. Without
     `initial_routes` PyVRP builds its own start (random + one exhaustive local search),
     which cannot be interrupted. `patience_s` stops the search that long after the best
-    last improved. All reported times are from `start` (default now).
+    last improved. `setup` (from `pyvrp_setup`) reuses an earlier run's data and local
+    search instead of building them (`seed` and `num_neighbours` are then the setup's).
+    All reported times are from `start` (default now).
     """
     start = time.perf_counter() if start is None else start
     trips = _as_trips(initial_routes)
-    data = problem_data(instance)
-    rng = RandomNumberGenerator(seed=seed)
-    params = SolveParams()
-    ls = LocalSearch(data, rng, granular_neighbours(instance, num_neighbours), PerturbationManager())
-    for op in params.operators:
-        if op.supports(data):
-            ls.add_operator(op(data))
-    pm = PenaltyManager(params.penalty.midpoint_penalties(data), params.penalty)
+    setup = pyvrp_setup(instance, seed, num_neighbours) if setup is None else setup
+    data, rng, ls = setup.data, setup.rng, setup.ls
+    pm = PenaltyManager(setup.params.penalty.midpoint_penalties(data), setup.params.penalty)
     build_s = time.perf_counter() - start
     if trips:
         initial = trips_solution(data, trips)
