@@ -1,4 +1,4 @@
-"""The `uav-route` command: solve, serve, train, export, bench."""
+"""The `uav-route` command: solve, serve, train, export, average, bench."""
 
 from __future__ import annotations
 
@@ -226,6 +226,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 PASS_THROUGH = {
     "train": ("model_export.train", "train the policy (REINFORCE; resumable; runs under torchrun)"),
     "export": ("model_export.export", "export a trained policy to ONNX with its manifest"),
+    "average": ("model_export.average", "average the policy weights of a run's last checkpoints"),
 }
 
 

@@ -91,6 +91,42 @@ def test_export_cli_ships_the_trainer_state_log_and_curve(tmp_path):
         )
 
 
+def test_average_is_the_mean_of_the_weights_with_its_own_validation_row(tmp_path, capsys):
+    import shutil
+
+    from model_export.average import main as average_main
+    from model_export.export import main as export_main
+
+    cfg = _tiny_config(tmp_path / "run")
+    run = tmp_path / "run"
+    snaps = []
+    for steps in (2, 4):
+        cfg.max_steps = steps
+        Trainer(cfg, resume=str(run / "last.pt") if snaps else None).run()
+        snaps.append(tmp_path / f"snap{steps}.pt")
+        shutil.copyfile(run / "last.pt", snaps[-1])
+    out = tmp_path / "avg.pt"
+    assert (
+        average_main([str(s) for s in snaps] + ["--out", str(out), "--holdout-seed", "5", "--threads", "1"])
+        == 0
+    )
+    assert "held-out set (seed 5)" in capsys.readouterr().out
+    avg = torch.load(out, map_location="cpu", weights_only=False)
+    a, b = (torch.load(s, map_location="cpu", weights_only=False) for s in snaps)
+    for name, tensor in avg["policy"].items():
+        assert torch.allclose(tensor, (a["policy"][name] + b["policy"][name]) / 2), name
+    assert avg["averaged_epochs"] == [1, 2] and avg["step"] == b["step"] == 4
+    assert len(avg["history"]) == len(b["history"]) + 1
+    assert avg["history"][-1]["phase_n"] == "mean of epochs 1/2"
+    trainer = Trainer(cfg, resume=str(out))  # the trainer's own validation of the averaged weights
+    for name, value in trainer.validate().items():
+        assert avg["history"][-1][name] == pytest.approx(value, abs=1e-3), name
+    assert export_main([str(out), "--out", str(tmp_path / "export"), "--trainer-state"]) == 0
+    manifest = json.loads((tmp_path / "export" / "manifest.json").read_text())
+    assert manifest["validation"]["phase_n"] == "mean of epochs 1/2"
+    assert Trainer(cfg, resume=str(tmp_path / "export" / "trainer_state.pt")).step == 4  # resumable
+
+
 def test_a_phase_can_set_its_own_learning_rate(tmp_path):
     cfg = _tiny_config(tmp_path / "run")
     cfg.phases = [Phase(6, 10, 1e-9), Phase(6, 10, 10.0, lr=3e-5)]  # the first phase ends at once

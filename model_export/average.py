@@ -1,0 +1,118 @@
+"""Average the policy weights of several trainer checkpoints (the last epochs of a run).
+
+At a low learning rate the epoch-to-epoch weights scatter around a minimum; their mean
+is usually a better policy than any one of them and less of a lucky draw on the
+validation set than "the best epoch". The result is a trainer checkpoint: the latest
+input's state (optimiser, schedule position, RNG, history) with the averaged weights and
+one more history row, their validation on the run's fixed set (`phase_n` says which
+epochs were averaged), so `uav-route export` records the averaged policy's own figures.
+
+`--holdout-seed` also validates every input and the average on a second seeded set that
+no epoch was selected on, for an honest choice between them:
+
+    uav-route average runs/r/snap_epoch4*.pt --out runs/r/averaged.pt --holdout-seed 7
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import torch
+
+from model_export.data import validation_set
+from model_export.model import AttentionPolicy
+from model_export.rollout import PolicyRollout
+from model_export.train import TrainConfig, clarke_wright_length, evaluate_policy
+
+
+def average_weights(states: list[dict]) -> dict[str, torch.Tensor]:
+    """Element-wise mean of the `policy` state dicts (float tensors; others from the first)."""
+    first = states[0]["policy"]
+    averaged = {}
+    for name, tensor in first.items():
+        if torch.is_floating_point(tensor):
+            averaged[name] = (
+                torch.stack([s["policy"][name].float() for s in states]).mean(dim=0).to(tensor.dtype)
+            )
+        else:
+            averaged[name] = tensor.clone()
+    return averaged
+
+
+def validation_gaps(policy: AttentionPolicy, batches, cw_lengths: np.ndarray, sizes) -> dict[str, float]:
+    """Mean gap (%) to Clarke-Wright of the greedy and multistart rollouts, overall and per size."""
+    lengths = evaluate_policy(PolicyRollout(policy), batches, torch.device("cpu"))
+    n_of = np.concatenate([np.full(len(b.coords), b.coords.shape[1] - 1) for b in batches])
+    figures = {f"{k}_gap_cw_pct": float(np.mean(v / cw_lengths - 1.0) * 100.0) for k, v in lengths.items()}
+    for kind, values in lengths.items():
+        for n in sizes:
+            pick = n_of == n
+            figures[f"{kind}_gap_n{n}"] = float(np.mean(values[pick] / cw_lengths[pick] - 1.0) * 100.0)
+    return figures
+
+
+def _policy_of(state: dict, weights: dict | None = None) -> AttentionPolicy:
+    cfg = TrainConfig.from_dict(state["config"])
+    policy = AttentionPolicy(cfg.policy)
+    policy.load_state_dict(weights if weights is not None else state["policy"])
+    return policy.eval()
+
+
+def averaged_checkpoint(states: list[dict]) -> dict:
+    """The latest state with the averaged weights and its validation row appended."""
+    states = sorted(states, key=lambda s: s["step"])
+    latest = copy.copy(states[-1])
+    latest["policy"] = average_weights(states)
+    cfg = TrainConfig.from_dict(latest["config"])
+    batches = validation_set(cfg.val_seed, cfg.val_per_cell, cfg.val_sizes)
+    cw = np.concatenate([clarke_wright_length(b) for b in batches])
+    figures = validation_gaps(_policy_of(latest, latest["policy"]), batches, cw, cfg.val_sizes)
+    epochs = [s["epoch"] for s in states]
+    row = dict(latest["history"][-1]) if latest.get("history") else {}
+    row.update({"phase_n": f"mean of epochs {'/'.join(map(str, epochs))}"})
+    row.update({k: round(v, 3) for k, v in figures.items()})
+    latest["history"] = [*latest.get("history", []), row]
+    latest["averaged_epochs"] = epochs
+    return latest
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="uav-route average", description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoints", nargs="+", help="trainer checkpoints (.pt) of one run")
+    parser.add_argument("--out", required=True, help="the averaged trainer checkpoint (.pt)")
+    parser.add_argument("--holdout-seed", type=int, help="also compare inputs and average on this seeded set")
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    states = [torch.load(p, map_location="cpu", weights_only=False) for p in args.checkpoints]
+    configs = {repr(s["config"]["policy"]) for s in states}
+    if len(configs) != 1:
+        parser.error("the checkpoints have different policy configs")
+    averaged = averaged_checkpoint(states)
+    torch.save(averaged, args.out)
+    print(f"{args.out}: mean of epochs {averaged['averaged_epochs']}; validation {averaged['history'][-1]}")
+    if args.holdout_seed is not None:
+        cfg = TrainConfig.from_dict(averaged["config"])
+        batches = validation_set(args.holdout_seed, cfg.val_per_cell, cfg.val_sizes)
+        cw = np.concatenate([clarke_wright_length(b) for b in batches])
+        named = [(p, s) for p, s in zip(args.checkpoints, states)] + [(args.out, averaged)]
+        sizes = cfg.val_sizes
+        print(f"held-out set (seed {args.holdout_seed}), gap to Clarke-Wright %:")
+        header = ["checkpoint", "epoch"] + [f"greedy n{n}" for n in sizes] + [f"multi n{n}" for n in sizes]
+        print(" | ".join(header + ["mean"]))
+        for path, state in named:
+            figs = validation_gaps(_policy_of(state), batches, cw, sizes)
+            cells = [figs[f"greedy_gap_n{n}"] for n in sizes] + [figs[f"multistart_gap_n{n}"] for n in sizes]
+            score = 0.5 * (figs["greedy_gap_cw_pct"] + figs["multistart_gap_cw_pct"])
+            print(
+                " | ".join([path, str(state["epoch"])] + [f"{c:+.2f}" for c in cells] + [f"{score:.3f}"]),
+                flush=True,
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
