@@ -84,6 +84,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("checkpoints", nargs="+", help="trainer checkpoints (.pt) of one run")
     parser.add_argument("--out", required=True, help="the averaged trainer checkpoint (.pt)")
     parser.add_argument("--holdout-seed", type=int, help="also compare inputs and average on this seeded set")
+    parser.add_argument(
+        "--holdout-sizes", help="comma-separated sizes of the held-out set (default: the run's)"
+    )
+    parser.add_argument("--holdout-per-cell", type=int, help="instances per size x layout x base cell")
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -96,10 +100,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.out}: mean of epochs {averaged['averaged_epochs']}; validation {averaged['history'][-1]}")
     if args.holdout_seed is not None:
         cfg = TrainConfig.from_dict(averaged["config"])
-        batches = validation_set(args.holdout_seed, cfg.val_per_cell, cfg.val_sizes)
+        sizes = tuple(int(n) for n in args.holdout_sizes.split(",")) if args.holdout_sizes else cfg.val_sizes
+        batches = validation_set(args.holdout_seed, args.holdout_per_cell or cfg.val_per_cell, sizes)
         cw = np.concatenate([clarke_wright_length(b) for b in batches])
         named = [(p, s) for p, s in zip(args.checkpoints, states)] + [(args.out, averaged)]
-        sizes = cfg.val_sizes
         print(f"held-out set (seed {args.holdout_seed}), gap to Clarke-Wright %:")
         header = ["checkpoint", "epoch"] + [f"greedy n{n}" for n in sizes] + [f"multi n{n}" for n in sizes]
         print(" | ".join(header + ["mean"]))

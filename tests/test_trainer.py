@@ -107,10 +107,14 @@ def test_average_is_the_mean_of_the_weights_with_its_own_validation_row(tmp_path
         shutil.copyfile(run / "last.pt", snaps[-1])
     out = tmp_path / "avg.pt"
     assert (
-        average_main([str(s) for s in snaps] + ["--out", str(out), "--holdout-seed", "5", "--threads", "1"])
+        average_main(
+            [str(s) for s in snaps]
+            + ["--out", str(out), "--holdout-seed", "5", "--holdout-sizes", "7,9", "--threads", "1"]
+        )
         == 0
     )
-    assert "held-out set (seed 5)" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "held-out set (seed 5)" in printed and "multi n9" in printed
     avg = torch.load(out, map_location="cpu", weights_only=False)
     a, b = (torch.load(s, map_location="cpu", weights_only=False) for s in snaps)
     for name, tensor in avg["policy"].items():
