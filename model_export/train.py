@@ -63,6 +63,7 @@ class TrainConfig:
     val_per_cell: int = 8
     val_sizes: tuple[int, ...] = (20, 50, 100)
     max_steps: int | None = None
+    keep_epochs: bool = False  # also keep epoch<N>.pt after every epoch (for `uav-route average`)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
 
     @classmethod
@@ -318,6 +319,8 @@ class Trainer:
                 self.best_score = score
                 self.save("best.pt")
             self.save("last.pt")
+            if self.cfg.keep_epochs:
+                self.save(f"epoch{self.epoch}.pt")
             plot_curve(self.history, self.run_dir / "curve.png")
             print(json.dumps(row), flush=True)
         if self.distributed:
@@ -359,6 +362,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps-per-epoch", type=int)
     parser.add_argument("--lr", type=float)
     parser.add_argument("--threads", type=int)
+    parser.add_argument("--keep-epochs", action="store_true", help="keep a checkpoint of every epoch")
     args = parser.parse_args(argv)
     cfg = TrainConfig()
     if args.config:
@@ -366,6 +370,8 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("run_dir", "baseline", "max_steps", "steps_per_epoch", "lr", "threads"):
         if getattr(args, name) is not None:
             setattr(cfg, name, getattr(args, name))
+    if args.keep_epochs:
+        cfg.keep_epochs = True
     if args.minutes is not None:
         total = sum(p.minutes for p in cfg.phases)
         cfg.phases = [Phase(p.n_min, p.n_max, p.minutes * args.minutes / total, p.lr) for p in cfg.phases]

@@ -92,19 +92,12 @@ def test_export_cli_ships_the_trainer_state_log_and_curve(tmp_path):
 
 
 def test_average_is_the_mean_of_the_weights_with_its_own_validation_row(tmp_path, capsys):
-    import shutil
-
     from model_export.average import main as average_main
     from model_export.export import main as export_main
 
-    cfg = _tiny_config(tmp_path / "run")
-    run = tmp_path / "run"
-    snaps = []
-    for steps in (2, 4):
-        cfg.max_steps = steps
-        Trainer(cfg, resume=str(run / "last.pt") if snaps else None).run()
-        snaps.append(tmp_path / f"snap{steps}.pt")
-        shutil.copyfile(run / "last.pt", snaps[-1])
+    cfg = _tiny_config(tmp_path / "run", keep_epochs=True)
+    Trainer(cfg).run()
+    snaps = [tmp_path / "run" / "epoch1.pt", tmp_path / "run" / "epoch2.pt"]
     out = tmp_path / "avg.pt"
     assert (
         average_main(
