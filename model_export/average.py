@@ -85,6 +85,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True, help="the averaged trainer checkpoint (.pt)")
     parser.add_argument("--holdout-seed", type=int, help="also compare inputs and average on this seeded set")
     parser.add_argument(
+        "--compare", nargs="*", default=[], help="more checkpoints for the held-out table only"
+    )
+    parser.add_argument(
         "--holdout-sizes", help="comma-separated sizes of the held-out set (default: the run's)"
     )
     parser.add_argument("--holdout-per-cell", type=int, help="instances per size x layout x base cell")
@@ -103,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
         sizes = tuple(int(n) for n in args.holdout_sizes.split(",")) if args.holdout_sizes else cfg.val_sizes
         batches = validation_set(args.holdout_seed, args.holdout_per_cell or cfg.val_per_cell, sizes)
         cw = np.concatenate([clarke_wright_length(b) for b in batches])
-        named = [(p, s) for p, s in zip(args.checkpoints, states)] + [(args.out, averaged)]
+        others = [(p, torch.load(p, map_location="cpu", weights_only=False)) for p in args.compare]
+        named = [*zip(args.checkpoints, states), *others, (args.out, averaged)]
         print(f"held-out set (seed {args.holdout_seed}), gap to Clarke-Wright %:")
         header = ["checkpoint", "epoch"] + [f"greedy n{n}" for n in sizes] + [f"multi n{n}" for n in sizes]
         print(" | ".join(header + ["mean"]))

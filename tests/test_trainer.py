@@ -103,11 +103,13 @@ def test_average_is_the_mean_of_the_weights_with_its_own_validation_row(tmp_path
         average_main(
             [str(s) for s in snaps]
             + ["--out", str(out), "--holdout-seed", "5", "--holdout-sizes", "7,9", "--threads", "1"]
+            + ["--compare", str(snaps[0])]
         )
         == 0
     )
     printed = capsys.readouterr().out
     assert "held-out set (seed 5)" in printed and "multi n9" in printed
+    assert printed.count(str(snaps[0])) == 2  # averaged and compared
     avg = torch.load(out, map_location="cpu", weights_only=False)
     a, b = (torch.load(s, map_location="cpu", weights_only=False) for s in snaps)
     for name, tensor in avg["policy"].items():
