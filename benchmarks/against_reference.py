@@ -7,13 +7,19 @@ ratio of mean mission times minus one and the mean of the per-instance gaps:
 
     python -m benchmarks.against_reference benchmarks/results/policy/raw.csv \\
         /tmp/v11/raw.csv --label "" "1.1 " --reference pyvrp@10000ms
+
+`--record-in manifest.json` also stores the figures in an exported policy's manifest
+(key `benchmark_against_reference`, with `--command`, the command that produced them).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import json
+import time
 from collections import defaultdict
+from pathlib import Path
 
 
 def read_rows(path: str, label: str = "") -> list[dict]:
@@ -71,6 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("raw", nargs="+", help="raw.csv files of bench runs")
     parser.add_argument("--label", nargs="*", default=[], help="a prefix for each file's method names")
     parser.add_argument("--reference", default="pyvrp@10000ms")
+    parser.add_argument("--record-in", help="a policy manifest.json to store the figures in")
+    parser.add_argument("--command", help="the bench command that produced the raw files (recorded)")
     args = parser.parse_args(argv)
     labels = args.label + [""] * (len(args.raw) - len(args.label))
     rows = [row for path, label in zip(args.raw, labels) for row in read_rows(path, label)]
@@ -78,7 +86,26 @@ def main(argv: list[str] | None = None) -> int:
     if not gaps:
         parser.error(f"no instance has both {args.reference} and another method")
     print(table(gaps, args.reference))
+    if args.record_in:
+        record(Path(args.record_in), gaps, args.reference, args.raw, args.command)
     return 0
+
+
+def record(manifest_path: Path, gaps: dict, reference: str, sources: list[str], command: str | None) -> None:
+    """Store the figures under `benchmark_against_reference` in a policy manifest."""
+    manifest = json.loads(manifest_path.read_text())
+    figures: dict[str, dict] = defaultdict(dict)
+    for (method, n), g in sorted(gaps.items()):
+        figures[method][str(n)] = {k: round(v, 3) if isinstance(v, float) else v for k, v in g.items()}
+    manifest["benchmark_against_reference"] = {
+        "reference": reference,
+        "command": command,
+        "sources": sources,
+        "recorded_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "measure": "ratio_pct: mean mission time / the reference's - 1, same instances; mean_gap_pct: per instance",
+        "figures": figures,
+    }
+    manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -210,3 +211,18 @@ def test_against_reference_joins_on_instances_and_gives_both_gaps(tmp_path, caps
     # new greedy: (110 + 300) / (100 + 300) - 1 = +2.50 %; per-instance mean (10 % + 0 %) / 2 = +5.00 %
     assert "| greedy | +2.50 % (+5.00) [2] |" in out
     assert "| old greedy | +0.00 % (+0.00) [1] |" in out  # unsolved and reference-less rows left out
+    manifest = tmp_path / "manifest.json"
+    manifest.write_text('{"name": "p", "files": {}}')
+    args = [
+        str(tmp_path / "a.csv"),
+        "--record-in",
+        str(manifest),
+        "--command",
+        "uav-route bench --suite policy",
+    ]
+    assert against_main(args) == 0
+    recorded = json.loads(manifest.read_text())
+    assert recorded["name"] == "p" and recorded["files"] == {}
+    entry = recorded["benchmark_against_reference"]
+    assert entry["command"] == "uav-route bench --suite policy" and entry["reference"] == "pyvrp@10000ms"
+    assert entry["figures"]["greedy"]["20"] == {"instances": 2, "ratio_pct": 2.5, "mean_gap_pct": 5.0}
