@@ -70,8 +70,8 @@ SUITES = {
         "methods": ["greedy", "multistart", "cw", "pyvrp"],
         "budgets": [10000],
         "long_budget_ms": 0,
-        "instances": 4,
-        "instances_above_100": 3,
+        "instances": 8,
+        "instances_above_100": 6,
         "long_instances": 0,
     },
 }

@@ -146,10 +146,10 @@ def build(results: Path, notes: Path | None) -> str:
         "local search) at time limits that include building their models. Wall time is measured "
         "around the one call, on one core (1 inference thread; the classical solvers are "
         "single-threaded).",
-        "- Counts, chosen to fit the whole run in about 20 minutes on 2 cores: 3 instances per "
+        "- Counts, chosen to fit the whole run in about 23 minutes on 2 cores: 3 instances per "
         "(preset, size, set) at n <= 100 (12 per size and preset), 2 above (8), 3 in the large suite (6); "
-        "the 10 s OR-Tools and PyVRP runs on one instance per (preset, size), the sets in turn (marked ‡). "
-        "The paper used 100 instances per size.",
+        "the 10 s OR-Tools and PyVRP runs on one instance per (preset, size), the sets in turn (marked ‡); "
+        "the policy suite 8 per size at n <= 100, 6 above. The paper used 100 instances per size.",
         "- Gap: a method's mission time over the best found by any method on that instance, "
         "minus one, averaged over instances (mean of ratios). An unsolved instance (no feasible "
         "route in time) is excluded from the means and counted in [k/N].",
