@@ -23,7 +23,9 @@ import torch
 from model_export.data import validation_set
 from model_export.model import AttentionPolicy
 from model_export.rollout import PolicyRollout
-from model_export.train import TrainConfig, clarke_wright_length, evaluate_policy
+from model_export.train import TrainConfig, clarke_wright_length, validation_gaps, validation_score
+
+CPU = torch.device("cpu")
 
 
 def average_weights(states: list[dict]) -> dict[str, torch.Tensor]:
@@ -40,23 +42,17 @@ def average_weights(states: list[dict]) -> dict[str, torch.Tensor]:
     return averaged
 
 
-def validation_gaps(policy: AttentionPolicy, batches, cw_lengths: np.ndarray, sizes) -> dict[str, float]:
-    """Mean gap (%) to Clarke-Wright of the greedy and multistart rollouts, overall and per size."""
-    lengths = evaluate_policy(PolicyRollout(policy), batches, torch.device("cpu"))
-    n_of = np.concatenate([np.full(len(b.coords), b.coords.shape[1] - 1) for b in batches])
-    figures = {f"{k}_gap_cw_pct": float(np.mean(v / cw_lengths - 1.0) * 100.0) for k, v in lengths.items()}
-    for kind, values in lengths.items():
-        for n in sizes:
-            pick = n_of == n
-            figures[f"{kind}_gap_n{n}"] = float(np.mean(values[pick] / cw_lengths[pick] - 1.0) * 100.0)
-    return figures
-
-
-def _policy_of(state: dict, weights: dict | None = None) -> AttentionPolicy:
+def _policy_of(state: dict) -> AttentionPolicy:
     cfg = TrainConfig.from_dict(state["config"])
     policy = AttentionPolicy(cfg.policy)
-    policy.load_state_dict(weights if weights is not None else state["policy"])
+    policy.load_state_dict(state["policy"])
     return policy.eval()
+
+
+def reference_set(seed: int, per_cell: int, sizes) -> tuple[list, np.ndarray]:
+    """Seeded validation batches and their Clarke-Wright lengths."""
+    batches = validation_set(seed, per_cell, sizes)
+    return batches, np.concatenate([clarke_wright_length(b) for b in batches])
 
 
 def averaged_checkpoint(states: list[dict]) -> dict:
@@ -65,9 +61,8 @@ def averaged_checkpoint(states: list[dict]) -> dict:
     latest = copy.copy(states[-1])
     latest["policy"] = average_weights(states)
     cfg = TrainConfig.from_dict(latest["config"])
-    batches = validation_set(cfg.val_seed, cfg.val_per_cell, cfg.val_sizes)
-    cw = np.concatenate([clarke_wright_length(b) for b in batches])
-    figures = validation_gaps(_policy_of(latest, latest["policy"]), batches, cw, cfg.val_sizes)
+    batches, cw = reference_set(cfg.val_seed, cfg.val_per_cell, cfg.val_sizes)
+    figures = validation_gaps(PolicyRollout(_policy_of(latest)), batches, cw, cfg.val_sizes, CPU)
     epochs = [s["epoch"] for s in states]
     row = dict(latest["history"][-1]) if latest.get("history") else {}
     row.update({"phase_n": f"mean of epochs {'/'.join(map(str, epochs))}"})
@@ -104,17 +99,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.holdout_seed is not None:
         cfg = TrainConfig.from_dict(averaged["config"])
         sizes = tuple(int(n) for n in args.holdout_sizes.split(",")) if args.holdout_sizes else cfg.val_sizes
-        batches = validation_set(args.holdout_seed, args.holdout_per_cell or cfg.val_per_cell, sizes)
-        cw = np.concatenate([clarke_wright_length(b) for b in batches])
+        batches, cw = reference_set(args.holdout_seed, args.holdout_per_cell or cfg.val_per_cell, sizes)
         others = [(p, torch.load(p, map_location="cpu", weights_only=False)) for p in args.compare]
         named = [*zip(args.checkpoints, states), *others, (args.out, averaged)]
         print(f"held-out set (seed {args.holdout_seed}), gap to Clarke-Wright %:")
         header = ["checkpoint", "epoch"] + [f"greedy n{n}" for n in sizes] + [f"multi n{n}" for n in sizes]
         print(" | ".join(header + ["mean"]))
         for path, state in named:
-            figs = validation_gaps(_policy_of(state), batches, cw, sizes)
+            figs = validation_gaps(PolicyRollout(_policy_of(state)), batches, cw, sizes, CPU)
             cells = [figs[f"greedy_gap_n{n}"] for n in sizes] + [figs[f"multistart_gap_n{n}"] for n in sizes]
-            score = 0.5 * (figs["greedy_gap_cw_pct"] + figs["multistart_gap_cw_pct"])
+            score = validation_score(figs)
             print(
                 " | ".join([path, str(state["epoch"])] + [f"{c:+.2f}" for c in cells] + [f"{score:.3f}"]),
                 flush=True,

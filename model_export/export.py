@@ -58,8 +58,12 @@ def export_policy(
     training: dict | None = None,
     validation: dict | None = None,
     trained_on: dict | None = None,
+    training_files: dict | None = None,
 ) -> dict:
-    """Write the ONNX pair, the torch weights and the manifest; returns the manifest."""
+    """Write the ONNX pair, the torch weights and the manifest; returns the manifest.
+
+    `training_files` ({file: sha256, bytes}, from `write_training_files`) goes into the
+    manifest as it is."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     policy = policy.eval().cpu()
@@ -104,6 +108,8 @@ def export_policy(
         "validation": validation or {},
         "files": {f: {"sha256": sha256_file(out / f), "bytes": (out / f).stat().st_size} for f in files},
     }
+    if training_files:
+        manifest["training_files"] = training_files
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest
 
@@ -113,6 +119,7 @@ def write_training_files(checkpoint: str | Path, history: list[dict], out_dir: s
     from model_export.train import plot_curve
 
     out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(checkpoint, out / "trainer_state.pt")
     names = ["trainer_state.pt"]
     if history:
@@ -181,6 +188,19 @@ def main(argv: list[str] | None = None) -> int:
     else:
         parser.error("give a checkpoint or --untrained")
     history = state.get("history", [])
+    training_files = None
+    if args.trainer_state:
+        if not args.checkpoint:
+            parser.error("--trainer-state needs a trainer checkpoint")
+        full = (
+            torch.load(args.history_from, map_location="cpu", weights_only=False)
+            if args.history_from
+            else state
+        )
+        full_history = full.get("history", [])
+        if full_history[: len(history)] != history:
+            parser.error(f"{args.history_from}: its history does not continue {args.checkpoint}'s")
+        training_files = write_training_files(args.checkpoint, full_history, args.out)
     training = {
         "config": state.get("config"),
         "steps": state.get("step"),
@@ -199,20 +219,8 @@ def main(argv: list[str] | None = None) -> int:
         training,
         history[-1] if history else {},
         trained_on_ranges(state.get("config")),
+        training_files,
     )
-    if args.trainer_state:
-        if not args.checkpoint:
-            parser.error("--trainer-state needs a trainer checkpoint")
-        full = (
-            torch.load(args.history_from, map_location="cpu", weights_only=False)
-            if args.history_from
-            else state
-        )
-        full_history = full.get("history", [])
-        if full_history[: len(history)] != history:
-            parser.error(f"{args.history_from}: its history does not continue {args.checkpoint}'s")
-        manifest["training_files"] = write_training_files(args.checkpoint, full_history, args.out)
-        (Path(args.out) / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     print(json.dumps({k: manifest[k] for k in ("name", "version", "files")}, indent=2))
     return 0
 

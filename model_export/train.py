@@ -119,6 +119,25 @@ def evaluate_policy(rollout: PolicyRollout, batches: list[InstanceBatch], device
     return {"greedy": np.concatenate(greedy), "multistart": np.concatenate(multistart)}
 
 
+def validation_gaps(
+    rollout: PolicyRollout, batches: list[InstanceBatch], cw_lengths: np.ndarray, sizes, device
+) -> dict[str, float]:
+    """Mean gap (%) to Clarke-Wright of the greedy and multistart rollouts, overall and per size."""
+    lengths = evaluate_policy(rollout, batches, device)
+    n_of = np.concatenate([np.full(len(b.coords), b.coords.shape[1] - 1) for b in batches])
+    figures = {f"{k}_gap_cw_pct": float(np.mean(v / cw_lengths - 1.0) * 100.0) for k, v in lengths.items()}
+    for kind, values in lengths.items():
+        for n in sizes:
+            pick = n_of == n
+            figures[f"{kind}_gap_n{n}"] = float(np.mean(values[pick] / cw_lengths[pick] - 1.0) * 100.0)
+    return figures
+
+
+def validation_score(figures: dict[str, float]) -> float:
+    """What `best.pt` minimises: the mean of the greedy and multistart gaps to Clarke-Wright."""
+    return 0.5 * (figures["greedy_gap_cw_pct"] + figures["multistart_gap_cw_pct"])
+
+
 class Trainer:
     def __init__(self, cfg: TrainConfig, resume: str | None = None):
         self.cfg = cfg
@@ -239,15 +258,7 @@ class Trainer:
         return {"n": n, "batch": batch_size, "loss": loss.item(), "cost": length.mean().item()}
 
     def validate(self) -> dict:
-        lengths = evaluate_policy(self.rollout, self.val_batches, self.device)
-        gaps = {k: float(np.mean(v / self.val_cw - 1.0) * 100.0) for k, v in lengths.items()}
-        sizes = np.concatenate([np.full(len(b.coords), b.coords.shape[1] - 1) for b in self.val_batches])
-        per_size = {
-            f"{k}_gap_n{n}": float(np.mean(v[sizes == n] / self.val_cw[sizes == n] - 1.0) * 100.0)
-            for k, v in lengths.items()
-            for n in self.cfg.val_sizes
-        }
-        return {"greedy_gap_cw_pct": gaps["greedy"], "multistart_gap_cw_pct": gaps["multistart"], **per_size}
+        return validation_gaps(self.rollout, self.val_batches, self.val_cw, self.cfg.val_sizes, self.device)
 
     def run(self) -> None:
         cfg = self.cfg
@@ -312,7 +323,7 @@ class Trainer:
                 if write_header:
                     writer.writeheader()
                 writer.writerow(row)
-            score = 0.5 * (figures["greedy_gap_cw_pct"] + figures["multistart_gap_cw_pct"])
+            score = validation_score(figures)
             if self.cfg.baseline == "rollout" and self.baseline_policy is not None:
                 self.baseline_policy.load_state_dict(self.policy.state_dict())
             if score < self.best_score:
