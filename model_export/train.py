@@ -6,6 +6,8 @@ Two baselines:
   give the cost of every first move, so the first-step distribution is trained on
   the expected cost sum_a p(a) (L_a - mean) / mean. This trains the single greedy
   rollout from the base too, which plain multi-start training never does. With
+  `first_step_target` "best_greedy" it is instead the cross-entropy towards the start
+  whose greedy rollout (an extra rollout without gradients) is shortest. With
   `leader_coef` > 1 the best rollout of each instance (the leader) gets its advantage
   multiplied by that factor in both terms (Leader Reward, Wang et al. 2024): what is
   served is the best of several rollouts (multistart) or the most likely one (greedy),
@@ -40,14 +42,21 @@ from model_export.rollout import PolicyRollout
 @dataclass
 class Phase:
     """A stretch of the curriculum: sizes drawn uniformly from [n_min, n_max] for `minutes`
-    of optimiser time, at learning rate `lr` and leader factor `leader_coef` (None: the
-    config's)."""
+    of optimiser time; `lr`, `leader_coef`, `first_step_target` and `first_step_coef`
+    override the config's for this phase (None: the config's)."""
 
     n_min: int
     n_max: int
     minutes: float
     lr: float | None = None
     leader_coef: float | None = None
+    first_step_target: str | None = None
+    first_step_coef: float | None = None
+
+    def setting(self, name: str, cfg: TrainConfig):
+        """This phase's value of a training setting, or the config's where the phase sets none."""
+        own = getattr(self, name)
+        return getattr(cfg, name) if own is None else own
 
 
 @dataclass
@@ -60,6 +69,7 @@ class TrainConfig:
     max_rollouts: int = 100  # forced starts per instance (a random subset when n is larger)
     baseline: str = "pomo"
     first_step_coef: float = 1.0
+    first_step_target: str = "expected"  # or "best_greedy": see first_step_loss
     leader_coef: float = 1.0  # weight of each instance's best rollout's advantage (1: plain POMO)
     lr: float = 1e-4
     grad_clip: float = 1.0
@@ -101,6 +111,27 @@ def pomo_advantage(length: torch.Tensor, leader_coef: float = 1.0) -> torch.Tens
         leader = length.argmin(dim=1, keepdim=True)
         advantage = advantage.scatter(1, leader, advantage.gather(1, leader) * leader_coef)
     return advantage.detach()
+
+
+def first_step_loss(
+    first_logp: torch.Tensor,
+    starts: torch.Tensor,
+    advantage: torch.Tensor,
+    greedy_length: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """Loss of the first move from the base, whose log-probs over all nodes are `first_logp`
+    (B, N+1), given the forced `starts` (B, R).
+
+    Without `greedy_length`: the expected advantage sum_a p(a) A_a, p renormalised over
+    the starts (target "expected"). With the (B, R) lengths of greedy rollouts from each
+    start (target "best_greedy"): the cross-entropy -log p(a*) of the start a* whose greedy
+    rollout is shortest, the very rollout the served greedy decoding would then make."""
+    if greedy_length is not None:
+        best = starts.gather(1, greedy_length.argmin(dim=1, keepdim=True))
+        return -first_logp.gather(1, best).mean()
+    p_first = first_logp.gather(1, starts).exp()
+    p_first = p_first / p_first.sum(dim=1, keepdim=True).clamp_min(1e-12)
+    return (p_first * advantage).sum(dim=1).mean()
 
 
 def clarke_wright_length(batch: InstanceBatch) -> np.ndarray:
@@ -262,12 +293,15 @@ class Trainer:
                 [torch.randperm(n, device=self.device)[:rollouts] + 1 for _ in range(batch_size)]
             )
             length, logp, first_logp, _ = self.model(coords, r, rollouts, first_nodes=starts)
-            leader_coef = cfg.leader_coef if phase.leader_coef is None else phase.leader_coef
-            advantage = pomo_advantage(length, leader_coef)
+            advantage = pomo_advantage(length, phase.setting("leader_coef", cfg))
             loss = (advantage * logp).mean()
-            p_first = first_logp.gather(1, starts).exp()
-            p_first = p_first / p_first.sum(dim=1, keepdim=True).clamp_min(1e-12)
-            loss = loss + cfg.first_step_coef * (p_first * advantage).sum(dim=1).mean()
+            target = phase.setting("first_step_target", cfg)
+            greedy_length = None
+            if target == "best_greedy":
+                with torch.no_grad():
+                    greedy_length, *_ = self.rollout(coords, r, rollouts, first_nodes=starts, greedy=True)
+            first = first_step_loss(first_logp, starts, advantage, greedy_length)
+            loss = loss + phase.setting("first_step_coef", cfg) * first
         else:
             length, logp, _, _ = self.model(coords, r, 1)
             with torch.no_grad():
@@ -302,7 +336,7 @@ class Trainer:
             phase = self.phase_now()
             if phase is None or (cfg.max_steps is not None and self.step >= cfg.max_steps):
                 break
-            lr = cfg.lr if phase.lr is None else phase.lr
+            lr = phase.setting("lr", cfg)
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
             start = time.perf_counter()
@@ -396,13 +430,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps-per-epoch", type=int)
     parser.add_argument("--lr", type=float)
     parser.add_argument("--leader-coef", type=float, help="advantage factor of each instance's best rollout")
+    parser.add_argument("--first-step-target", choices=["expected", "best_greedy"])
+    parser.add_argument("--first-step-coef", type=float)
     parser.add_argument("--threads", type=int)
     parser.add_argument("--keep-epochs", action="store_true", help="keep a checkpoint of every epoch")
     args = parser.parse_args(argv)
     cfg = TrainConfig()
     if args.config:
         cfg = TrainConfig.from_dict(json.loads(Path(args.config).read_text()))
-    for name in ("run_dir", "baseline", "max_steps", "steps_per_epoch", "lr", "leader_coef", "threads"):
+    for name in (
+        "run_dir",
+        "baseline",
+        "max_steps",
+        "steps_per_epoch",
+        "lr",
+        "leader_coef",
+        "first_step_target",
+        "first_step_coef",
+        "threads",
+    ):
         if getattr(args, name) is not None:
             setattr(cfg, name, getattr(args, name))
     if args.keep_epochs:

@@ -14,7 +14,7 @@ ort = pytest.importorskip("onnxruntime")
 
 from model_export.export import export_policy, load_policy  # noqa: E402
 from model_export.model import AttentionPolicy, PolicyConfig  # noqa: E402
-from model_export.train import Phase, TrainConfig, Trainer, pomo_advantage  # noqa: E402
+from model_export.train import Phase, TrainConfig, Trainer, first_step_loss, pomo_advantage  # noqa: E402
 from service.checksum import sha256_file  # noqa: E402
 
 SMALL = PolicyConfig(embed_dim=32, n_heads=4, n_layers=1, ff_dim=64)
@@ -154,6 +154,41 @@ def test_a_phase_can_set_its_own_learning_rate_and_leader_factor(tmp_path, monke
     assert (again.lr, again.leader_coef) == (3e-5, 4.0)
 
 
+def test_first_step_loss_expected_advantage_or_cross_entropy_to_the_best_greedy_start():
+    p = torch.tensor([[0.1, 0.2, 0.3, 0.4], [0.25, 0.25, 0.25, 0.25]])  # base, then points 1-3
+    first_logp = p.log()
+    starts = torch.tensor([[1, 3], [2, 3]])
+    advantage = torch.tensor([[-0.5, 0.5], [0.1, -0.1]])
+    # expected: p renormalised over the starts: (0.2 * -0.5 + 0.4 * 0.5) / 0.6 and (0.1 - 0.1) / 2
+    assert first_step_loss(first_logp, starts, advantage).item() == pytest.approx(0.1 / 0.6 / 2)
+    greedy = torch.tensor([[5.0, 4.0], [3.0, 6.0]])  # best greedy starts: point 3, then point 2
+    ce = first_step_loss(first_logp, starts, advantage, greedy)
+    assert ce.item() == pytest.approx(-(np.log(0.4) + np.log(0.25)) / 2)
+
+
+def test_a_best_greedy_phase_trains_the_first_step_on_an_extra_greedy_rollout(tmp_path, monkeypatch):
+    import model_export.train as train_module
+
+    calls = []
+    monkeypatch.setattr(
+        train_module,
+        "first_step_loss",
+        lambda lp, st, adv, greedy=None: (
+            calls.append(greedy is not None) or first_step_loss(lp, st, adv, greedy)
+        ),
+    )
+    cfg = _tiny_config(tmp_path / "run")
+    cfg.phases = [
+        Phase(6, 10, 1e-9),
+        Phase(6, 10, 10.0, first_step_target="best_greedy", first_step_coef=0.5),
+    ]
+    Trainer(cfg).run()
+    assert calls == [False, True, True, True]
+    again = TrainConfig.from_dict(cfg.to_dict()).phases[1]
+    assert (again.first_step_target, again.first_step_coef) == ("best_greedy", 0.5)
+    assert again.setting("first_step_coef", cfg) == 0.5 and again.setting("lr", cfg) == cfg.lr
+
+
 def test_onnx_matches_torch_log_probs(tmp_path):
     torch.manual_seed(0)
     policy = AttentionPolicy().eval()
@@ -262,3 +297,29 @@ def test_minutes_flag_scales_the_phases_and_keeps_their_settings(tmp_path, monke
     (tmp_path / "c.json").write_text(json.dumps(cfg.to_dict()))
     assert train_module.main(["--config", str(tmp_path / "c.json"), "--minutes", "8"]) == 0
     assert seen[0].phases == [Phase(6, 10, 2.0, lr=3e-5, leader_coef=4.0), Phase(8, 12, 6.0)]
+
+
+def test_first_step_rank_counts_strictly_shorter_starts():
+    from model_export.first_step import start_ranks
+
+    lengths = np.array([[3.0, 1.0, 2.0, 1.0], [5.0, 4.0, 6.0, 7.0]])
+    assert start_ranks(lengths, np.array([0, 2])).tolist() == [4, 3]
+    assert start_ranks(lengths, np.array([3, 1])).tolist() == [1, 1]  # a tie with the best is rank 1
+
+
+def test_first_step_greedy_is_the_rollout_from_the_chosen_start():
+    from model_export.data import sample_instances
+    from model_export.first_step import first_step_figures
+    from model_export.rollout import PolicyRollout
+    from model_export.train import _tensor
+
+    torch.manual_seed(0)
+    policy = AttentionPolicy(SMALL).eval()
+    coords, r = _tensor(sample_instances(np.random.default_rng(3), 4, 9), "cpu")
+    figures = first_step_figures(policy, coords, r)
+    with torch.no_grad():
+        greedy, *_ = PolicyRollout(policy)(coords, r, 1, greedy=True)
+    assert np.allclose(figures["greedy"], greedy[:, 0].numpy(), rtol=1e-6)
+    assert np.all(figures["best"] <= figures["greedy"] + 1e-9) and np.all(figures["best"] <= figures["mean"])
+    assert np.all((figures["rank"] >= 1) & (figures["rank"] <= 9))
+    assert np.all((figures["entropy"] >= 0) & (figures["entropy"] <= np.log(9) + 1e-6))
