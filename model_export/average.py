@@ -40,7 +40,8 @@ def average_weights(states: list[dict]) -> dict[str, torch.Tensor]:
     return averaged
 
 
-def _policy_of(state: dict) -> AttentionPolicy:
+def policy_of_state(state: dict) -> AttentionPolicy:
+    """The policy (eval mode) of a trainer checkpoint's state dict."""
     cfg = TrainConfig.from_dict(state["config"])
     policy = AttentionPolicy(cfg.policy)
     policy.load_state_dict(state["policy"])
@@ -54,7 +55,7 @@ def averaged_checkpoint(states: list[dict]) -> dict:
     latest["policy"] = average_weights(states)
     cfg = TrainConfig.from_dict(latest["config"])
     batches, cw = reference_set(cfg.val_seed, cfg.val_per_cell, cfg.val_sizes)
-    figures = validation_gaps(PolicyRollout(_policy_of(latest)), batches, cw, cfg.val_sizes, CPU)
+    figures = validation_gaps(PolicyRollout(policy_of_state(latest)), batches, cw, cfg.val_sizes, CPU)
     epochs = [s["epoch"] for s in states]
     row = dict(latest["history"][-1]) if latest.get("history") else {}
     row.update({"phase_n": f"mean of epochs {'/'.join(map(str, epochs))}"})
@@ -98,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         header = ["checkpoint", "epoch"] + [f"greedy n{n}" for n in sizes] + [f"multi n{n}" for n in sizes]
         print(" | ".join(header + ["mean"]))
         for path, state in named:
-            figs = validation_gaps(PolicyRollout(_policy_of(state)), batches, cw, sizes, CPU)
+            figs = validation_gaps(PolicyRollout(policy_of_state(state)), batches, cw, sizes, CPU)
             cells = [figs[f"greedy_gap_n{n}"] for n in sizes] + [figs[f"multistart_gap_n{n}"] for n in sizes]
             score = validation_score(figs)
             print(

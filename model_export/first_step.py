@@ -19,7 +19,7 @@ import argparse
 import numpy as np
 import torch
 
-from model_export.average import _policy_of
+from model_export.average import policy_of_state
 from model_export.data import validation_set
 from model_export.env import RoutingEnv
 from model_export.rollout import PolicyRollout
@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print("|---|---|---|---|---|---|---|")
     for path in args.checkpoints:
-        policy = _policy_of(torch.load(path, map_location="cpu", weights_only=False)).eval()
+        policy = policy_of_state(torch.load(path, map_location="cpu", weights_only=False)).eval()
         per_n: dict[int, list[dict]] = {}
         for batch in batches:
             coords, r = _tensor(batch, "cpu")

@@ -38,6 +38,8 @@ from model_export.data import InstanceBatch, sample_instances, validation_set
 from model_export.model import AttentionPolicy, PolicyConfig
 from model_export.rollout import PolicyRollout
 
+FIRST_STEP_TARGETS = ("expected", "best_greedy")
+
 
 @dataclass
 class Phase:
@@ -52,6 +54,12 @@ class Phase:
     leader_coef: float | None = None
     first_step_target: str | None = None
     first_step_coef: float | None = None
+
+    def __post_init__(self):
+        if self.first_step_target not in (None, *FIRST_STEP_TARGETS):
+            raise ValueError(
+                f"first_step_target {self.first_step_target!r}: choose from {FIRST_STEP_TARGETS}"
+            )
 
     def setting(self, name: str, cfg: TrainConfig):
         """This phase's value of a training setting, or the config's where the phase sets none."""
@@ -82,6 +90,12 @@ class TrainConfig:
     max_steps: int | None = None
     keep_epochs: bool = False  # also keep epoch<N>.pt after every epoch (for `uav-route average`)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
+
+    def __post_init__(self):
+        if self.first_step_target not in FIRST_STEP_TARGETS:
+            raise ValueError(
+                f"first_step_target {self.first_step_target!r}: choose from {FIRST_STEP_TARGETS}"
+            )
 
     @classmethod
     def from_dict(cls, raw: dict) -> TrainConfig:
@@ -430,7 +444,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps-per-epoch", type=int)
     parser.add_argument("--lr", type=float)
     parser.add_argument("--leader-coef", type=float, help="advantage factor of each instance's best rollout")
-    parser.add_argument("--first-step-target", choices=["expected", "best_greedy"])
+    parser.add_argument("--first-step-target", choices=FIRST_STEP_TARGETS)
     parser.add_argument("--first-step-coef", type=float)
     parser.add_argument("--threads", type=int)
     parser.add_argument("--keep-epochs", action="store_true", help="keep a checkpoint of every epoch")

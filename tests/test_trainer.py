@@ -187,6 +187,10 @@ def test_a_best_greedy_phase_trains_the_first_step_on_an_extra_greedy_rollout(tm
     again = TrainConfig.from_dict(cfg.to_dict()).phases[1]
     assert (again.first_step_target, again.first_step_coef) == ("best_greedy", 0.5)
     assert again.setting("first_step_coef", cfg) == 0.5 and again.setting("lr", cfg) == cfg.lr
+    with pytest.raises(ValueError, match="first_step_target"):
+        Phase(6, 10, 1.0, first_step_target="best-greedy")
+    with pytest.raises(ValueError, match="first_step_target"):
+        TrainConfig(first_step_target="greedy")
 
 
 def test_onnx_matches_torch_log_probs(tmp_path):
