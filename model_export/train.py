@@ -41,6 +41,11 @@ from model_export.rollout import PolicyRollout
 FIRST_STEP_TARGETS = ("expected", "best_greedy")
 
 
+def check_first_step_target(target: str) -> None:
+    if target not in FIRST_STEP_TARGETS:
+        raise ValueError(f"first_step_target {target!r}: choose from {FIRST_STEP_TARGETS}")
+
+
 @dataclass
 class Phase:
     """A stretch of the curriculum: sizes drawn uniformly from [n_min, n_max] for `minutes`
@@ -56,10 +61,8 @@ class Phase:
     first_step_coef: float | None = None
 
     def __post_init__(self):
-        if self.first_step_target not in (None, *FIRST_STEP_TARGETS):
-            raise ValueError(
-                f"first_step_target {self.first_step_target!r}: choose from {FIRST_STEP_TARGETS}"
-            )
+        if self.first_step_target is not None:
+            check_first_step_target(self.first_step_target)
 
     def setting(self, name: str, cfg: TrainConfig):
         """This phase's value of a training setting, or the config's where the phase sets none."""
@@ -92,10 +95,7 @@ class TrainConfig:
     policy: PolicyConfig = field(default_factory=PolicyConfig)
 
     def __post_init__(self):
-        if self.first_step_target not in FIRST_STEP_TARGETS:
-            raise ValueError(
-                f"first_step_target {self.first_step_target!r}: choose from {FIRST_STEP_TARGETS}"
-            )
+        check_first_step_target(self.first_step_target)
 
     @classmethod
     def from_dict(cls, raw: dict) -> TrainConfig:
