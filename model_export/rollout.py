@@ -6,6 +6,7 @@ import torch
 from torch import nn
 
 from model_export.env import RoutingEnv
+from model_export.imitation import TripTeacher, teacher_step
 from model_export.model import AttentionPolicy
 
 
@@ -24,8 +25,12 @@ class PolicyRollout(nn.Module):
         first_nodes: torch.Tensor | None = None,
         greedy: bool = False,
         return_actions: bool = False,
+        teacher: TripTeacher | None = None,
     ):
-        """Lengths (B, R), summed log-probs (B, R), first-step log-probs (B, N+1) or None, actions."""
+        """Lengths (B, R), summed log-probs (B, R), first-step log-probs (B, N+1) or None, actions.
+
+        With a `teacher` (one rollout per instance) the rollout is teacher-forced and the
+        summed log-probs are those of the teacher's allowed sets (model_export/imitation.py)."""
         enc = self.policy.encoder(coords, range_norm)
         env = RoutingEnv(coords, range_norm, rollouts)
         first_logp = None
@@ -40,13 +45,17 @@ class PolicyRollout(nn.Module):
         while not env.all_finished():
             mask = env.mask()
             logp = self.policy.decoder(*enc, range_norm, env.current, env.remaining, mask)
-            if greedy:
-                selected = logp.argmax(dim=-1)
+            if teacher is not None:
+                selected, step_logp = teacher_step(logp, mask, env.finished, teacher)
             else:
-                flat = logp.detach().exp().reshape(-1, logp.shape[-1])
-                selected = torch.multinomial(flat, 1).reshape(logp.shape[:-1])
-            step_logp = logp.gather(-1, selected.unsqueeze(-1)).squeeze(-1)
-            logp_sum = logp_sum + torch.where(env.finished, torch.zeros_like(step_logp), step_logp)
+                if greedy:
+                    selected = logp.argmax(dim=-1)
+                else:
+                    flat = logp.detach().exp().reshape(-1, logp.shape[-1])
+                    selected = torch.multinomial(flat, 1).reshape(logp.shape[:-1])
+                step_logp = logp.gather(-1, selected.unsqueeze(-1)).squeeze(-1)
+                step_logp = torch.where(env.finished, torch.zeros_like(step_logp), step_logp)
+            logp_sum = logp_sum + step_logp
             env.step(selected)
             if return_actions:
                 actions.append(selected)

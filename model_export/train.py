@@ -15,6 +15,11 @@ Two baselines:
 - `rollout`: the paper's greedy-rollout baseline (a frozen copy, replaced when the
   trained policy beats it on the validation set).
 
+The `objective` (per phase) may add or substitute imitation: cross-entropy of
+teacher-forced rollouts towards the policy's own greedy route after the service's local
+search (model_export/imitation.py), a dense signal from a teacher 10-15 % shorter.
+"both" backpropagates the REINFORCE loss and `imitation_coef` times the imitation loss.
+
 Curriculum over the problem size; validation on a fixed seeded set after every epoch
 with the gap to Clarke-Wright; CSV log, PNG curve, `last.pt` and `best.pt`.
 Runs under torchrun (gloo on CPU, nccl on GPU).
@@ -35,22 +40,28 @@ import torch
 import torch.distributed as dist
 
 from model_export.data import InstanceBatch, sample_instances, validation_set
+from model_export.imitation import TripTeacher, local_search_trips
 from model_export.model import AttentionPolicy, PolicyConfig
 from model_export.rollout import PolicyRollout
 
 FIRST_STEP_TARGETS = ("expected", "best_greedy")
+OBJECTIVES = ("rl", "imitation", "both")
+
+
+def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ValueError(f"{name} {value!r}: choose from {choices}")
 
 
 def check_first_step_target(target: str) -> None:
-    if target not in FIRST_STEP_TARGETS:
-        raise ValueError(f"first_step_target {target!r}: choose from {FIRST_STEP_TARGETS}")
+    check_choice("first_step_target", target, FIRST_STEP_TARGETS)
 
 
 @dataclass
 class Phase:
     """A stretch of the curriculum: sizes drawn uniformly from [n_min, n_max] for `minutes`
-    of optimiser time; `lr`, `leader_coef`, `first_step_target` and `first_step_coef`
-    override the config's for this phase (None: the config's)."""
+    of optimiser time; `lr`, `leader_coef`, `first_step_target`, `first_step_coef` and
+    `objective` override the config's for this phase (None: the config's)."""
 
     n_min: int
     n_max: int
@@ -59,10 +70,13 @@ class Phase:
     leader_coef: float | None = None
     first_step_target: str | None = None
     first_step_coef: float | None = None
+    objective: str | None = None
 
     def __post_init__(self):
         if self.first_step_target is not None:
             check_first_step_target(self.first_step_target)
+        if self.objective is not None:
+            check_choice("objective", self.objective, OBJECTIVES)
 
     def setting(self, name: str, cfg: TrainConfig):
         """This phase's value of a training setting, or the config's where the phase sets none."""
@@ -82,6 +96,9 @@ class TrainConfig:
     first_step_coef: float = 1.0
     first_step_target: str = "expected"  # or "best_greedy": see first_step_loss
     leader_coef: float = 1.0  # weight of each instance's best rollout's advantage (1: plain POMO)
+    objective: str = "rl"  # "imitation" of local-search teachers, or "both" (see Trainer.train_step)
+    imitation_batch: int = 64  # instances per optimiser step of the imitation term
+    imitation_coef: float = 1.0  # weight of the imitation term when the objective is "both"
     lr: float = 1e-4
     grad_clip: float = 1.0
     seed: int = 1234
@@ -96,6 +113,7 @@ class TrainConfig:
 
     def __post_init__(self):
         check_first_step_target(self.first_step_target)
+        check_choice("objective", self.objective, OBJECTIVES)
 
     @classmethod
     def from_dict(cls, raw: dict) -> TrainConfig:
@@ -297,8 +315,33 @@ class Trainer:
         return None
 
     def train_step(self, phase: Phase) -> dict:
+        """One optimiser step of the phase's objective: "rl" (the baseline's REINFORCE),
+        "imitation" (cross-entropy to local-search teachers) or "both" (their sum, the
+        imitation term weighted by `imitation_coef`); each term is backpropagated on its own."""
         cfg = self.cfg
         n = int(self.rng.integers(phase.n_min, phase.n_max + 1))
+        objective = phase.setting("objective", cfg)
+        self.optimizer.zero_grad(set_to_none=True)
+        out = {"n": n, "loss": 0.0}
+        if objective in ("rl", "both"):
+            loss, out["batch"], out["cost"] = self.reinforce_loss(phase, n)
+            loss.backward()
+            out["loss"] += loss.item()
+        if objective in ("imitation", "both"):
+            loss, figures = self.imitation_loss(n)
+            loss = loss * (cfg.imitation_coef if objective == "both" else 1.0)
+            loss.backward()
+            out["loss"] += loss.item()
+            out.setdefault("batch", cfg.imitation_batch)
+            out.setdefault("cost", figures["greedy_cost"])
+            out.update(figures)
+        torch.nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.grad_clip)
+        self.optimizer.step()
+        return out
+
+    def reinforce_loss(self, phase: Phase, n: int) -> tuple[torch.Tensor, int, float]:
+        """REINFORCE loss of one batch of size n, its batch size and mean rollout length."""
+        cfg = self.cfg
         rollouts = min(n, cfg.max_rollouts)
         batch_size = max(2, cfg.rollout_budget // rollouts)
         coords, r = _tensor(sample_instances(self.rng, batch_size, n), self.device)
@@ -322,11 +365,25 @@ class Trainer:
                 base_len, *_ = PolicyRollout(self.baseline_policy)(coords, r, 1, greedy=True)
             advantage = ((length - base_len) / base_len).detach()
             loss = (advantage * logp).mean()
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.grad_clip)
-        self.optimizer.step()
-        return {"n": n, "batch": batch_size, "loss": loss.item(), "cost": length.mean().item()}
+        return loss, batch_size, length.mean().item()
+
+    def imitation_loss(self, n: int) -> tuple[torch.Tensor, dict]:
+        """Mean cross-entropy per decision of teacher-forced rollouts on `imitation_batch`
+        instances of size n, the teacher being the policy's greedy route after local search."""
+        batch = sample_instances(self.rng, self.cfg.imitation_batch, n)
+        coords, r = _tensor(batch, self.device)
+        with torch.no_grad():
+            greedy_length, _, _, actions = self.rollout(coords, r, 1, greedy=True, return_actions=True)
+        teacher = TripTeacher(local_search_trips(batch, actions[:, 0].cpu().numpy()), n + 1, self.device)
+        teacher_length, set_logp, _, _ = self.model(coords, r, 1, teacher=teacher)
+        loss = -set_logp.sum() / teacher.decisions.sum().clamp_min(1.0)
+        kept = teacher.active
+        gain = 1.0 - teacher_length[kept, 0] / greedy_length[kept, 0]
+        return loss, {
+            "greedy_cost": greedy_length.mean().item(),
+            "teacher_gain_pct": 100.0 * gain.mean().item() if bool(kept.any()) else float("nan"),
+            "abandoned": float((~kept).float().mean()),
+        }
 
     def validate(self) -> dict:
         return validation_gaps(self.rollout, self.val_batches, self.val_cw, self.cfg.val_sizes, self.device)
@@ -446,6 +503,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--leader-coef", type=float, help="advantage factor of each instance's best rollout")
     parser.add_argument("--first-step-target", choices=FIRST_STEP_TARGETS)
     parser.add_argument("--first-step-coef", type=float)
+    parser.add_argument("--objective", choices=OBJECTIVES, help="rl, imitation of local search, or both")
+    parser.add_argument("--imitation-batch", type=int, help="instances per step of the imitation term")
     parser.add_argument("--threads", type=int)
     parser.add_argument("--keep-epochs", action="store_true", help="keep a checkpoint of every epoch")
     args = parser.parse_args(argv)
@@ -461,6 +520,8 @@ def main(argv: list[str] | None = None) -> int:
         "leader_coef",
         "first_step_target",
         "first_step_coef",
+        "objective",
+        "imitation_batch",
         "threads",
     ):
         if getattr(args, name) is not None:
