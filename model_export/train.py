@@ -328,13 +328,12 @@ class Trainer:
             loss.backward()
             out["loss"] += loss.item()
         if objective in ("imitation", "both"):
-            loss, figures = self.imitation_loss(n)
+            loss, greedy_cost = self.imitation_loss(n)
             loss = loss * (cfg.imitation_coef if objective == "both" else 1.0)
             loss.backward()
             out["loss"] += loss.item()
             out.setdefault("batch", cfg.imitation_batch)
-            out.setdefault("cost", figures["greedy_cost"])
-            out.update(figures)
+            out.setdefault("cost", greedy_cost)
         torch.nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.grad_clip)
         self.optimizer.step()
         return out
@@ -367,23 +366,18 @@ class Trainer:
             loss = (advantage * logp).mean()
         return loss, batch_size, length.mean().item()
 
-    def imitation_loss(self, n: int) -> tuple[torch.Tensor, dict]:
+    def imitation_loss(self, n: int) -> tuple[torch.Tensor, float]:
         """Mean cross-entropy per decision of teacher-forced rollouts on `imitation_batch`
-        instances of size n, the teacher being the policy's greedy route after local search."""
+        instances of size n, the teacher being the policy's greedy route after local search;
+        and the mean length of those greedy routes."""
         batch = sample_instances(self.rng, self.cfg.imitation_batch, n)
         coords, r = _tensor(batch, self.device)
         with torch.no_grad():
             greedy_length, _, _, actions = self.rollout(coords, r, 1, greedy=True, return_actions=True)
         teacher = TripTeacher(local_search_trips(batch, actions[:, 0].cpu().numpy()), n + 1, self.device)
-        teacher_length, set_logp, _, _ = self.model(coords, r, 1, teacher=teacher)
+        _, set_logp, _, _ = self.model(coords, r, 1, teacher=teacher)
         loss = -set_logp.sum() / teacher.decisions.sum().clamp_min(1.0)
-        kept = teacher.active
-        gain = 1.0 - teacher_length[kept, 0] / greedy_length[kept, 0]
-        return loss, {
-            "greedy_cost": greedy_length.mean().item(),
-            "teacher_gain_pct": 100.0 * gain.mean().item() if bool(kept.any()) else float("nan"),
-            "abandoned": float((~kept).float().mean()),
-        }
+        return loss, greedy_length.mean().item()
 
     def validate(self) -> dict:
         return validation_gaps(self.rollout, self.val_batches, self.val_cw, self.cfg.val_sizes, self.device)

@@ -15,3 +15,21 @@ def api_example() -> Instance:
 def uniform_instance(n: int, seed: int, half_width_m: float = 5000.0, charger=None) -> Instance:
     rng = np.random.default_rng(seed)
     return Instance.build([0.0, 0.0], rng.uniform(-half_width_m, half_width_m, (n, 2)), charger=charger)
+
+
+@pytest.fixture
+def captured_train_configs(monkeypatch):
+    """`model_export.train.main` without training: the TrainConfigs it would run, in order."""
+    import model_export.train as train_module
+
+    seen = []
+
+    class Capture:
+        def __init__(self, cfg, resume=None):
+            seen.append(cfg)
+
+        def run(self):
+            pass
+
+    monkeypatch.setattr(train_module, "Trainer", Capture)
+    return seen

@@ -5,14 +5,14 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
+from train_support import SMALL, tiny_config  # noqa: E402
+
 from model_export.data import sample_instances  # noqa: E402
 from model_export.imitation import TripTeacher, local_search_trips, teacher_step  # noqa: E402
-from model_export.model import AttentionPolicy, PolicyConfig  # noqa: E402
+from model_export.model import AttentionPolicy  # noqa: E402
 from model_export.rollout import PolicyRollout  # noqa: E402
 from model_export.train import Phase, TrainConfig, Trainer, _tensor  # noqa: E402
 from service.core.trips import route_to_trips  # noqa: E402
-
-SMALL = PolicyConfig(embed_dim=32, n_heads=4, n_layers=1, ff_dim=64)
 
 
 def _allowed(teacher: TripTeacher) -> set[int]:
@@ -101,17 +101,9 @@ def test_an_imitation_phase_trains_on_teacher_forced_rollouts(tmp_path, objectiv
     seen = []
     real = train_module.local_search_trips
     monkeypatch.setattr(train_module, "local_search_trips", lambda b, r: seen.append(len(r)) or real(b, r))
-    cfg = TrainConfig(
-        run_dir=str(tmp_path / "run"),
-        phases=[Phase(6, 10, 1e-9), Phase(6, 10, 10.0, objective=objective)],
-        rollout_budget=40,
-        imitation_batch=5,
-        steps_per_epoch=2,
-        max_steps=3,
-        val_per_cell=1,
-        val_sizes=(8,),
-        policy=SMALL,
-    )
+    cfg = tiny_config(tmp_path / "run", imitation_batch=5)
+    cfg.phases = [Phase(6, 10, 1e-9), Phase(6, 10, 10.0, objective=objective)]
+    cfg.max_steps = 3
     trainer = Trainer(cfg)
     before = {k: v.clone() for k, v in trainer.policy.state_dict().items()}
     trainer.run()
@@ -123,19 +115,10 @@ def test_an_imitation_phase_trains_on_teacher_forced_rollouts(tmp_path, objectiv
         Phase(6, 10, 1.0, objective="imitate")
 
 
-def test_objective_and_imitation_batch_flags_reach_the_config(monkeypatch):
+def test_objective_and_imitation_batch_flags_reach_the_config(captured_train_configs):
     import model_export.train as train_module
 
-    seen = []
-
-    class Capture:
-        def __init__(self, cfg, resume=None):
-            seen.append(cfg)
-
-        def run(self):
-            pass
-
-    monkeypatch.setattr(train_module, "Trainer", Capture)
+    seen = captured_train_configs
     assert train_module.main(["--objective", "both", "--imitation-batch", "12"]) == 0
     assert (seen[0].objective, seen[0].imitation_batch) == ("both", 12)
     assert seen[0].phases[0].setting("objective", seen[0]) == "both"

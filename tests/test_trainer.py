@@ -12,31 +12,17 @@ import pytest
 torch = pytest.importorskip("torch")
 ort = pytest.importorskip("onnxruntime")
 
+from train_support import SMALL, tiny_config  # noqa: E402
+
 from model_export.export import export_policy, load_policy  # noqa: E402
-from model_export.model import AttentionPolicy, PolicyConfig  # noqa: E402
+from model_export.model import AttentionPolicy  # noqa: E402
 from model_export.train import Phase, TrainConfig, Trainer, first_step_loss, pomo_advantage  # noqa: E402
 from service.checksum import sha256_file  # noqa: E402
-
-SMALL = PolicyConfig(embed_dim=32, n_heads=4, n_layers=1, ff_dim=64)
-
-
-def _tiny_config(run_dir: Path, **kw) -> TrainConfig:
-    return TrainConfig(
-        run_dir=str(run_dir),
-        phases=[Phase(6, 10, 10.0)],
-        rollout_budget=40,
-        steps_per_epoch=2,
-        max_steps=4,
-        val_per_cell=1,
-        val_sizes=(8,),
-        policy=SMALL,
-        **kw,
-    )
 
 
 @pytest.mark.parametrize("baseline", ["pomo", "rollout"])
 def test_a_few_steps_write_log_checkpoints_and_resume(tmp_path, baseline):
-    cfg = _tiny_config(tmp_path / "run", baseline=baseline)
+    cfg = tiny_config(tmp_path / "run", baseline=baseline)
     Trainer(cfg).run()
     run = tmp_path / "run"
     assert (run / "last.pt").exists() and (run / "best.pt").exists() and (run / "curve.png").exists()
@@ -54,7 +40,7 @@ def test_export_cli_ships_the_trainer_state_log_and_curve(tmp_path):
 
     from model_export.export import main as export_main
 
-    cfg = _tiny_config(tmp_path / "run")
+    cfg = tiny_config(tmp_path / "run")
     run = tmp_path / "run"
     Trainer(cfg).run()
     shutil.copyfile(run / "last.pt", tmp_path / "early.pt")  # 2 epochs
@@ -95,7 +81,7 @@ def test_average_is_the_mean_of_the_weights_with_its_own_validation_row(tmp_path
     from model_export.average import main as average_main
     from model_export.export import main as export_main
 
-    cfg = _tiny_config(tmp_path / "run", keep_epochs=True)
+    cfg = tiny_config(tmp_path / "run", keep_epochs=True)
     Trainer(cfg).run()
     snaps = [tmp_path / "run" / "epoch1.pt", tmp_path / "run" / "epoch2.pt"]
     out = tmp_path / "avg.pt"
@@ -144,7 +130,7 @@ def test_a_phase_can_set_its_own_learning_rate_and_leader_factor(tmp_path, monke
         "pomo_advantage",
         lambda length, coef: factors.append(coef) or pomo_advantage(length, coef),
     )
-    cfg = _tiny_config(tmp_path / "run")
+    cfg = tiny_config(tmp_path / "run")
     cfg.phases = [Phase(6, 10, 1e-9), Phase(6, 10, 10.0, lr=3e-5, leader_coef=4.0)]  # the first: one step
     trainer = Trainer(cfg)
     trainer.run()
@@ -177,7 +163,7 @@ def test_a_best_greedy_phase_trains_the_first_step_on_an_extra_greedy_rollout(tm
             calls.append(greedy is not None) or first_step_loss(lp, st, adv, greedy)
         ),
     )
-    cfg = _tiny_config(tmp_path / "run")
+    cfg = tiny_config(tmp_path / "run")
     cfg.phases = [
         Phase(6, 10, 1e-9),
         Phase(6, 10, 10.0, first_step_target="best_greedy", first_step_coef=0.5),
@@ -233,7 +219,7 @@ def test_onnx_matches_torch_log_probs(tmp_path):
 
 
 def test_ddp_two_cpu_processes(tmp_path):
-    cfg = _tiny_config(tmp_path / "ddp")
+    cfg = tiny_config(tmp_path / "ddp")
     (tmp_path / "cfg.json").write_text(json.dumps(cfg.to_dict()))
     env = dict(os.environ, OMP_NUM_THREADS="1")
     result = subprocess.run(
@@ -283,20 +269,11 @@ def test_cli_passes_train_flags_through(capsys):
     assert "--resume" in capsys.readouterr().out
 
 
-def test_minutes_flag_scales_the_phases_and_keeps_their_settings(tmp_path, monkeypatch):
+def test_minutes_flag_scales_the_phases_and_keeps_their_settings(tmp_path, captured_train_configs):
     import model_export.train as train_module
 
-    seen = []
-
-    class Capture:
-        def __init__(self, cfg, resume=None):
-            seen.append(cfg)
-
-        def run(self):
-            pass
-
-    monkeypatch.setattr(train_module, "Trainer", Capture)
-    cfg = _tiny_config(tmp_path / "run")
+    seen = captured_train_configs
+    cfg = tiny_config(tmp_path / "run")
     cfg.phases = [Phase(6, 10, 1.0, lr=3e-5, leader_coef=4.0), Phase(8, 12, 3.0)]
     (tmp_path / "c.json").write_text(json.dumps(cfg.to_dict()))
     assert train_module.main(["--config", str(tmp_path / "c.json"), "--minutes", "8"]) == 0
