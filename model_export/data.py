@@ -74,6 +74,20 @@ def sample_instances(
     return InstanceBatch(coords=coords, range_norm=r)
 
 
+def service_instances(batch: InstanceBatch) -> list:
+    """Each instance as a service.core Instance (default UAV and charger, its range R) with
+    the metres per normalised unit, R / r: how the trainer hands instances to the numpy solvers."""
+    from service.core.instance import Instance
+    from service.core.uav import UavParams
+
+    reference_range_m = UavParams().max_trip_distance_m
+    out = []
+    for coords, r in zip(batch.coords, batch.range_norm):
+        scale_m = reference_range_m / r
+        out.append((Instance.build(coords[0] * scale_m, coords[1:] * scale_m), scale_m))
+    return out
+
+
 def validation_set(seed: int = 20261213, per_cell: int = 8, sizes=(20, 50, 100)) -> list[InstanceBatch]:
     """Fixed seeded validation batches: every size x layout x base placement."""
     rng = np.random.default_rng(seed)

@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print("|---|---|---|---|---|---|---|")
     for path in args.checkpoints:
-        policy = policy_of_state(torch.load(path, map_location="cpu", weights_only=False)).eval()
+        policy = policy_of_state(torch.load(path, map_location="cpu", weights_only=False))
         per_n: dict[int, list[dict]] = {}
         for batch in batches:
             coords, r = _tensor(batch, "cpu")

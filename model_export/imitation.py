@@ -18,24 +18,19 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from model_export.data import InstanceBatch
+from model_export.data import InstanceBatch, service_instances
 
 
 def local_search_trips(batch: InstanceBatch, routes: np.ndarray) -> list[list[list[int]]]:
     """Each instance's route (node sequence from the base, trailing zeros allowed) improved
     by the service's local search to a local optimum; trips of node indices."""
-    from service.core.instance import Instance
     from service.core.trips import route_to_trips
-    from service.core.uav import UavParams
     from service.solvers.local_search import local_search
 
-    reference_range_m = UavParams().max_trip_distance_m
-    out = []
-    for coords, r, route in zip(batch.coords, batch.range_norm, routes):
-        scale_m = reference_range_m / r
-        instance = Instance.build(coords[0] * scale_m, coords[1:] * scale_m)
-        out.append(local_search(instance, route_to_trips([0, *map(int, route)])))
-    return out
+    return [
+        local_search(instance, route_to_trips([0, *map(int, route)]))
+        for (instance, _), route in zip(service_instances(batch), routes)
+    ]
 
 
 class TripTeacher:
@@ -57,20 +52,23 @@ class TripTeacher:
 
     def allowed(self) -> torch.Tensor:
         """(B, 1, N+1) bool: the teacher's next node, or every end of a remaining trip."""
-        out = torch.zeros(len(self.queue), 1, self.n_nodes, dtype=torch.bool)
+        rows, nodes = [], []
         for b, queue in enumerate(self.queue):
             if self.in_trip[b]:
-                out[b, 0, queue[0] if queue else 0] = True
+                rows.append(b)
+                nodes.append(queue[0] if queue else 0)
             else:
                 for trip in self.remaining[b]:
-                    out[b, 0, trip[0]] = True
-                    out[b, 0, trip[-1]] = True
+                    rows += [b, b]
+                    nodes += [trip[0], trip[-1]]
+        out = torch.zeros(len(self.queue), 1, self.n_nodes, dtype=torch.bool)
+        out[rows, 0, nodes] = True
         return out.to(self.device)
 
     def advance(self, selected: torch.Tensor) -> None:
         """Follow the chosen nodes (B, 1): a trip end at the base opens that trip."""
-        for b, node in enumerate(selected[:, 0].tolist()):
-            if not self.active[b]:
+        for b, (node, active) in enumerate(zip(selected[:, 0].tolist(), self.active.tolist())):
+            if not active:
                 continue
             if not self.in_trip[b]:
                 if node == 0:

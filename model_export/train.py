@@ -39,7 +39,7 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
-from model_export.data import InstanceBatch, sample_instances, validation_set
+from model_export.data import InstanceBatch, sample_instances, service_instances, validation_set
 from model_export.imitation import TripTeacher, local_search_trips
 from model_export.model import AttentionPolicy, PolicyConfig
 from model_export.rollout import PolicyRollout
@@ -48,13 +48,15 @@ FIRST_STEP_TARGETS = ("expected", "best_greedy")
 OBJECTIVES = ("rl", "imitation", "both")
 
 
-def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
-    if value not in choices:
-        raise ValueError(f"{name} {value!r}: choose from {choices}")
+CHOICES = {"first_step_target": FIRST_STEP_TARGETS, "objective": OBJECTIVES}
 
 
-def check_first_step_target(target: str) -> None:
-    check_choice("first_step_target", target, FIRST_STEP_TARGETS)
+def check_choices(settings) -> None:
+    """ValueError naming the setting when a Phase's or TrainConfig's choice is not a known one."""
+    for name, choices in CHOICES.items():
+        value = getattr(settings, name)
+        if value is not None and value not in choices:
+            raise ValueError(f"{name} {value!r}: choose from {choices}")
 
 
 @dataclass
@@ -73,10 +75,7 @@ class Phase:
     objective: str | None = None
 
     def __post_init__(self):
-        if self.first_step_target is not None:
-            check_first_step_target(self.first_step_target)
-        if self.objective is not None:
-            check_choice("objective", self.objective, OBJECTIVES)
+        check_choices(self)
 
     def setting(self, name: str, cfg: TrainConfig):
         """This phase's value of a training setting, or the config's where the phase sets none."""
@@ -112,8 +111,7 @@ class TrainConfig:
     policy: PolicyConfig = field(default_factory=PolicyConfig)
 
     def __post_init__(self):
-        check_first_step_target(self.first_step_target)
-        check_choice("objective", self.objective, OBJECTIVES)
+        check_choices(self)
 
     @classmethod
     def from_dict(cls, raw: dict) -> TrainConfig:
@@ -168,17 +166,11 @@ def first_step_loss(
 
 def clarke_wright_length(batch: InstanceBatch) -> np.ndarray:
     """CW length of each instance in the normalised frame (via the numpy core)."""
-    from service.core.instance import Instance
-    from service.core.uav import UavParams
     from service.solvers.clarke_wright import solve_clarke_wright
 
-    reference_range_m = UavParams().max_trip_distance_m
     out = []
-    for coords, r in zip(batch.coords, batch.range_norm):
-        scale_m = reference_range_m / r
-        inst = Instance.build(coords[0] * scale_m, coords[1:] * scale_m)
-        route = solve_clarke_wright(inst)
-        xy = inst.coords_m[route]
+    for instance, scale_m in service_instances(batch):
+        xy = instance.coords_m[solve_clarke_wright(instance)]
         out.append(np.hypot(*(xy[1:] - xy[:-1]).T).sum() / scale_m)
     return np.array(out)
 
