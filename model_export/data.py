@@ -60,13 +60,20 @@ def sample_instances(
     layout: str | None = None,
     placement: str | None = None,
     range_norm: float | None = None,
+    range_sides: float | None = None,
 ) -> InstanceBatch:
-    """A batch of one size n; layout/placement/range drawn per batch unless given."""
+    """A batch of one size n; layout/placement/range drawn per batch unless given.
+
+    `range_sides` gives every instance the trip range of a fixed map instead: R over the
+    side of the square (2.88 for the default UAV on a 7 km map), so r = range_sides / s
+    with s the farthest point from the base in sides, as the service would see it."""
     layout = layout or POINT_LAYOUTS[rng.integers(0, 2)]
     placement = placement or BASE_PLACEMENTS[rng.integers(0, 3)]
     raw = np.concatenate([_base(rng, batch, placement)[:, None, :], _points(rng, batch, n, layout)], axis=1)
-    coords, _ = normalise_coords(raw)
-    if range_norm is None:
+    coords, scale_sides = normalise_coords(raw)
+    if range_sides is not None:
+        r = range_sides / scale_sides
+    elif range_norm is None:
         r_max = np.maximum(tour_length_estimate(coords), 3.0)
         r = 2.0 * np.exp(rng.uniform(0.0, 1.0, batch) * np.log(r_max / 2.0))
     else:
@@ -88,11 +95,14 @@ def service_instances(batch: InstanceBatch) -> list:
     return out
 
 
-def validation_set(seed: int = 20261213, per_cell: int = 8, sizes=(20, 50, 100)) -> list[InstanceBatch]:
-    """Fixed seeded validation batches: every size x layout x base placement."""
+def validation_set(
+    seed: int = 20261213, per_cell: int = 8, sizes=(20, 50, 100), range_sides: float | None = None
+) -> list[InstanceBatch]:
+    """Fixed seeded validation batches: every size x layout x base placement (trip ranges
+    drawn as in training, or all of one map's, see `sample_instances`)."""
     rng = np.random.default_rng(seed)
     return [
-        sample_instances(rng, per_cell, n, layout, placement)
+        sample_instances(rng, per_cell, n, layout, placement, range_sides=range_sides)
         for n in sizes
         for layout in POINT_LAYOUTS
         for placement in BASE_PLACEMENTS

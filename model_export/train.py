@@ -175,9 +175,11 @@ def clarke_wright_length(batch: InstanceBatch) -> np.ndarray:
     return np.array(out)
 
 
-def reference_set(seed: int, per_cell: int, sizes) -> tuple[list[InstanceBatch], np.ndarray]:
+def reference_set(
+    seed: int, per_cell: int, sizes, range_sides: float | None = None
+) -> tuple[list[InstanceBatch], np.ndarray]:
     """Seeded validation batches and their Clarke-Wright lengths."""
-    batches = validation_set(seed, per_cell, sizes)
+    batches = validation_set(seed, per_cell, sizes, range_sides)
     return batches, np.concatenate([clarke_wright_length(b) for b in batches])
 
 

@@ -1,4 +1,4 @@
-"""The `uav-route` command: solve, serve, train, export, average, bench."""
+"""The `uav-route` command: solve, serve, train, export, average, select, bench."""
 
 from __future__ import annotations
 
@@ -227,6 +227,7 @@ PASS_THROUGH = {
     "train": ("model_export.train", "train the policy (REINFORCE; resumable; runs under torchrun)"),
     "export": ("model_export.export", "export a trained policy to ONNX with its manifest"),
     "average": ("model_export.average", "average the policy weights of a run's last checkpoints"),
+    "select": ("model_export.selection", "choose between trainer checkpoints by the held-out rule"),
 }
 
 

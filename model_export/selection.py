@@ -1,0 +1,107 @@
+"""Choose between trainer checkpoints by one held-out rule, fixed before measuring.
+
+A checkpoint's score is the mean of two held-out scores, each the mean of its greedy and
+multistart (every first point) gaps to Clarke-Wright, in %:
+
+- `trainer`: the trainer's distribution (layouts, base placements, trip ranges from "many
+  short trips" to "nearly one tour"), seed 4242, n = 20/50/100/150;
+- `map`: the benchmark's map, a 7 km square flown by the default UAV (R = 20.19 km, so
+  r = 2.88 / s with s the farthest point in sides: 2-4.4), seed 4343, n = 20/50/100/150/200,
+  the range where the issue's measure (uniform points, paper preset) lies.
+
+Each set has 4 instances per size x layout x base placement. No training run validates
+on either seed, so neither was selected on. The lowest score wins; ties keep the first
+checkpoint (the incumbent):
+
+    uav-route select checkpoints/policy/trainer_state.pt candidates/x/trainer_state.pt
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from model_export.average import policy_of_state
+from model_export.rollout import PolicyRollout
+from model_export.train import reference_set, validation_gaps, validation_score
+from service.core.uav import UavParams
+
+CPU = torch.device("cpu")
+MAP_SIDE_M = 7000.0
+
+
+@dataclass(frozen=True)
+class HeldOutSet:
+    name: str
+    seed: int
+    sizes: tuple[int, ...]
+    range_sides: float | None = None  # None: trip ranges drawn as in training
+
+
+RULE = (
+    HeldOutSet("trainer", 4242, (20, 50, 100, 150)),
+    HeldOutSet("map", 4343, (20, 50, 100, 150, 200), UavParams().max_trip_distance_m / MAP_SIDE_M),
+)
+
+
+def held_out_figures(states: list[dict], held_out: HeldOutSet, per_cell: int) -> list[dict[str, float]]:
+    """`validation_gaps` of every checkpoint on one held-out set (the same instances for all)."""
+    batches, cw = reference_set(held_out.seed, per_cell, held_out.sizes, held_out.range_sides)
+    return [
+        validation_gaps(PolicyRollout(policy_of_state(s)), batches, cw, held_out.sizes, CPU) for s in states
+    ]
+
+
+def figure_table(names: list[str], figures: list[dict[str, float]], sizes) -> list[str]:
+    """Markdown rows: greedy and multistart gap per size, and the set's score."""
+    header = [f"greedy n{n}" for n in sizes] + [f"multi n{n}" for n in sizes]
+    rows = ["| checkpoint | " + " | ".join(header) + " | score |", "|---" + "|---:" * (len(header) + 1) + "|"]
+    for name, figs in zip(names, figures):
+        cells = [figs[f"greedy_gap_n{n}"] for n in sizes] + [figs[f"multistart_gap_n{n}"] for n in sizes]
+        rows.append(
+            f"| {name} | " + " | ".join(f"{c:+.2f}" for c in cells) + f" | {validation_score(figs):.3f} |"
+        )
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="uav-route select", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "checkpoints", nargs="+", help="trainer checkpoints (.pt); the first is the incumbent"
+    )
+    parser.add_argument("--per-cell", type=int, default=4, help="instances per size x layout x base cell")
+    parser.add_argument(
+        "--sizes", help="comma-separated sizes for both sets instead of the rule's (quick looks)"
+    )
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    states = [torch.load(p, map_location="cpu", weights_only=False) for p in args.checkpoints]
+    scores = np.zeros((len(RULE), len(states)))
+    for i, held_out in enumerate(RULE):
+        if args.sizes:
+            held_out = HeldOutSet(
+                held_out.name,
+                held_out.seed,
+                tuple(int(n) for n in args.sizes.split(",")),
+                held_out.range_sides,
+            )
+        figures = held_out_figures(states, held_out, args.per_cell)
+        scores[i] = [validation_score(f) for f in figures]
+        print(f"\nheld-out set `{held_out.name}` (seed {held_out.seed}), gap to Clarke-Wright %:")
+        print("\n".join(figure_table(args.checkpoints, figures, held_out.sizes)), flush=True)
+    total = scores.mean(axis=0)
+    print("\n| checkpoint | " + " | ".join(h.name for h in RULE) + " | score |")
+    print("|---" + "|---:" * (len(RULE) + 1) + "|")
+    for path, column, score in zip(args.checkpoints, scores.T, total):
+        print(f"| {path} | " + " | ".join(f"{s:.3f}" for s in column) + f" | {score:.3f} |")
+    print(f"\nchosen: {args.checkpoints[int(np.argmin(total))]}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
