@@ -21,7 +21,7 @@ import torch
 
 from model_export.model import AttentionPolicy
 from model_export.rollout import PolicyRollout
-from model_export.train import TrainConfig, reference_set, validation_gaps, validation_score
+from model_export.train import TrainConfig, reference_set, validation_gaps
 
 CPU = torch.device("cpu")
 
@@ -90,22 +90,17 @@ def main(argv: list[str] | None = None) -> int:
     torch.save(averaged, args.out)
     print(f"{args.out}: mean of epochs {averaged['averaged_epochs']}; validation {averaged['history'][-1]}")
     if args.holdout_seed is not None:
+        from model_export.selection import HeldOutSet, figure_table, held_out_figures
+
         cfg = TrainConfig.from_dict(averaged["config"])
         sizes = tuple(int(n) for n in args.holdout_sizes.split(",")) if args.holdout_sizes else cfg.val_sizes
-        batches, cw = reference_set(args.holdout_seed, args.holdout_per_cell or cfg.val_per_cell, sizes)
         others = [(p, torch.load(p, map_location="cpu", weights_only=False)) for p in args.compare]
         named = [*zip(args.checkpoints, states), *others, (args.out, averaged)]
+        held_out = HeldOutSet(f"seed {args.holdout_seed}", args.holdout_seed, sizes)
+        figures = held_out_figures([s for _, s in named], held_out, args.holdout_per_cell or cfg.val_per_cell)
         print(f"held-out set (seed {args.holdout_seed}), gap to Clarke-Wright %:")
-        header = ["checkpoint", "epoch"] + [f"greedy n{n}" for n in sizes] + [f"multi n{n}" for n in sizes]
-        print(" | ".join(header + ["mean"]))
-        for path, state in named:
-            figs = validation_gaps(PolicyRollout(policy_of_state(state)), batches, cw, sizes, CPU)
-            cells = [figs[f"greedy_gap_n{n}"] for n in sizes] + [figs[f"multistart_gap_n{n}"] for n in sizes]
-            score = validation_score(figs)
-            print(
-                " | ".join([path, str(state["epoch"])] + [f"{c:+.2f}" for c in cells] + [f"{score:.3f}"]),
-                flush=True,
-            )
+        names = [f"{path} (epoch {state['epoch']})" for path, state in named]
+        print("\n".join(figure_table(names, figures, sizes)), flush=True)
     return 0
 
 
