@@ -18,18 +18,18 @@ checkpoint (the incumbent):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
 
+from benchmarks.instances import SIDE_M as MAP_SIDE_M
 from model_export.average import policy_of_state
 from model_export.rollout import PolicyRollout
 from model_export.train import reference_set, validation_gaps, validation_score
 from service.core.uav import UavParams
 
 CPU = torch.device("cpu")
-MAP_SIDE_M = 7000.0
 
 
 @dataclass(frozen=True)
@@ -84,12 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     scores = np.zeros((len(RULE), len(states)))
     for i, held_out in enumerate(RULE):
         if args.sizes:
-            held_out = HeldOutSet(
-                held_out.name,
-                held_out.seed,
-                tuple(int(n) for n in args.sizes.split(",")),
-                held_out.range_sides,
-            )
+            held_out = replace(held_out, sizes=tuple(int(n) for n in args.sizes.split(",")))
         figures = held_out_figures(states, held_out, args.per_cell)
         scores[i] = [validation_score(f) for f in figures]
         print(f"\nheld-out set `{held_out.name}` (seed {held_out.seed}), gap to Clarke-Wright %:")
