@@ -14,17 +14,27 @@ on either seed, so neither was selected on. The lowest score wins; ties keep the
 checkpoint (the incumbent):
 
     uav-route select checkpoints/policy/trainer_state.pt candidates/x/trainer_state.pt
+
+`--record-in checkpoints/policy/manifest.json` stores the first checkpoint's figures on both
+sets (and each set's span of normalised trip ranges R/s) under the manifest's `held_out`
+key, after checking that its weights are the ones exported beside the manifest: `auto`
+reads them to decide whether the policy's start is worth decoding for a request
+(`OnnxPolicy.start_gap`).
 """
 
 from __future__ import annotations
 
+import json
+import sys
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from benchmarks.instances import SIDE_M as MAP_SIDE_M
 from model_export.average import policy_of_state
+from model_export.data import validation_set
 from model_export.rollout import PolicyRollout
 from model_export.train import reference_set, validation_gaps, validation_score
 from service.core.uav import UavParams
@@ -54,6 +64,51 @@ def held_out_figures(states: list[dict], held_out: HeldOutSet, per_cell: int) ->
     ]
 
 
+def range_span(held_out: HeldOutSet, per_cell: int) -> tuple[float, float]:
+    """The smallest and largest normalised trip range R/s among the set's instances."""
+    ranges = np.concatenate(
+        [b.range_norm for b in validation_set(held_out.seed, per_cell, held_out.sizes, held_out.range_sides)]
+    )
+    return float(ranges.min()), float(ranges.max())
+
+
+def exported_weights_match(state: dict, model_dir: Path) -> bool:
+    """Whether a trainer checkpoint's policy weights are those of `model_dir/policy.pt`."""
+    exported = torch.load(model_dir / "policy.pt", map_location="cpu", weights_only=False)["policy"]
+    mine = state["policy"]
+    return exported.keys() == mine.keys() and all(torch.equal(exported[k], mine[k]) for k in mine)
+
+
+def record_held_out(
+    manifest_path: Path, results: list[tuple[HeldOutSet, dict[str, float]]], per_cell: int, command: str
+) -> None:
+    """Store one checkpoint's figures on each held-out set under the manifest's `held_out`."""
+    manifest = json.loads(manifest_path.read_text())
+    sets = []
+    for held_out, figures in results:
+        low, high = range_span(held_out, per_cell)
+        sets.append(
+            {
+                "name": held_out.name,
+                "seed": held_out.seed,
+                "sizes": list(held_out.sizes),
+                "per_cell": per_cell,
+                "range_sides": held_out.range_sides,
+                "range_norm_min": round(low, 4),
+                "range_norm_max": round(high, 4),
+                "score": round(validation_score(figures), 4),
+                "figures": {k: round(float(v), 4) for k, v in figures.items()},
+            }
+        )
+    manifest["held_out"] = {
+        "rule": "model_export/selection.py (RULE): gaps to Clarke-Wright in %, greedy and multistart (every first point)",
+        "command": command,
+        "score": round(float(np.mean([s["score"] for s in sets])), 4),
+        "sets": sets,
+    }
+    manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
+
+
 def figure_table(names: list[str], figures: list[dict[str, float]], sizes) -> list[str]:
     """Markdown rows: greedy and multistart gap per size, and the set's score."""
     header = [f"greedy n{n}" for n in sizes] + [f"multi n{n}" for n in sizes]
@@ -78,15 +133,26 @@ def main(argv: list[str] | None = None) -> int:
         "--sizes", help="comma-separated sizes for both sets instead of the rule's (quick looks)"
     )
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument(
+        "--record-in",
+        help="a policy manifest.json: store the first checkpoint's figures there (its weights must be the exported ones)",
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     states = [torch.load(p, map_location="cpu", weights_only=False) for p in args.checkpoints]
+    manifest_path = Path(args.record_in) if args.record_in else None
+    if manifest_path is not None and not exported_weights_match(states[0], manifest_path.parent):
+        parser.error(
+            f"{args.checkpoints[0]}'s policy weights are not those of {manifest_path.parent / 'policy.pt'}"
+        )
+    first_figures = []
     scores = np.zeros((len(RULE), len(states)))
     for i, held_out in enumerate(RULE):
         if args.sizes:
             held_out = replace(held_out, sizes=tuple(int(n) for n in args.sizes.split(",")))
         figures = held_out_figures(states, held_out, args.per_cell)
         scores[i] = [validation_score(f) for f in figures]
+        first_figures.append((held_out, figures[0]))
         print(f"\nheld-out set `{held_out.name}` (seed {held_out.seed}), gap to Clarke-Wright %:")
         print("\n".join(figure_table(args.checkpoints, figures, held_out.sizes)), flush=True)
     total = scores.mean(axis=0)
@@ -95,6 +161,10 @@ def main(argv: list[str] | None = None) -> int:
     for path, column, score in zip(args.checkpoints, scores.T, total):
         print(f"| {path} | " + " | ".join(f"{s:.3f}" for s in column) + f" | {score:.3f} |")
     print(f"\nchosen: {args.checkpoints[int(np.argmin(total))]}")
+    if manifest_path is not None:
+        command = "uav-route select " + " ".join(sys.argv[1:] if argv is None else argv)
+        record_held_out(manifest_path, first_figures, args.per_cell, command)
+        print(f"recorded {args.checkpoints[0]}'s held-out figures in {manifest_path}")
     return 0
 
 

@@ -170,6 +170,7 @@ def test_auto_skips_a_model_whose_manifest_says_it_is_behind_clarke_wright(plann
     strict = RoutePlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0))
     strict.costs = planner.costs
     instance = uniform_instance(60, 21)
+    monkeypatch.delitem(planner.policy.manifest, "held_out", raising=False)  # the run's validation only
     monkeypatch.setitem(
         planner.policy.manifest, "validation", {"greedy_gap_cw_pct": 9.0, "multistart_gap_cw_pct": 4.0}
     )
@@ -189,13 +190,42 @@ def test_auto_skips_greedy_alone_when_its_gap_is_behind_and_no_search_fits(plann
     strict = RoutePlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0))
     strict.costs = planner.costs
     instance = uniform_instance(60, 22)
+    monkeypatch.delitem(planner.policy.manifest, "held_out", raising=False)
     monkeypatch.setitem(
         planner.policy.manifest, "validation", {"greedy_gap_n50": 9.0, "multistart_gap_n50": -1.0}
     )
     small = strict.plan(parsed_of(instance), None, 12.0)  # fits greedy, not multistart on top
     check(instance, small)
-    assert small.decoding["fallback"] and "greedy validation gap" in small.decoding["fallback_reason"]
+    assert small.decoding["fallback"] and "greedy gap to Clarke-Wright" in small.decoding["fallback_reason"]
     assert "+9.0 %" in small.decoding["fallback_reason"]
     large = strict.plan(parsed_of(instance), None, 2000.0)
     check(instance, large)
     assert not large.decoding["fallback"] and large.decoding["stages"][0]["name"] == "greedy"
+
+
+def test_auto_gates_the_model_on_the_held_out_set_in_the_requests_range(planner, monkeypatch):
+    strict = RoutePlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0))
+    strict.costs = planner.costs
+    instance = uniform_instance(20, 23)  # a 10 km square, the base at its centre
+    range_norm = instance.max_trip_distance_m / instance.depot_distance_m.max()
+    figures = {"greedy_gap_n20": 6.0, "multistart_gap_n20": -2.0}
+    behind = {"greedy_gap_n20": 11.0, "multistart_gap_n20": 0.5}
+    sets = [
+        {"name": "trainer", "range_norm_min": 1.0, "range_norm_max": 30.0, "figures": behind},
+        {
+            "name": "map",
+            "range_norm_min": range_norm / 1.5,
+            "range_norm_max": range_norm * 1.5,
+            "figures": figures,
+        },
+    ]
+    monkeypatch.setitem(planner.policy.manifest, "validation", behind)
+    monkeypatch.setitem(planner.policy.manifest, "held_out", {"sets": sets})
+    ahead = strict.plan(parsed_of(instance), None, 300.0)
+    check(instance, ahead)
+    assert not ahead.decoding["fallback"] and ahead.decoding["stages"][0]["name"] == "greedy"
+    sets[1]["range_norm_max"] = range_norm / 1.2  # the request now lies only in the trainer's span
+    fallback = strict.plan(parsed_of(instance), None, 300.0)
+    check(instance, fallback)
+    reason = fallback.decoding["fallback_reason"]
+    assert fallback.decoding["fallback"] and "+0.5 %" in reason and "held-out set `trainer`" in reason

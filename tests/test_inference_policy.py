@@ -118,3 +118,31 @@ def test_validation_gap_at_the_nearest_validated_size():
         )
         == 2.0
     )
+
+
+def test_start_gap_reads_the_held_out_set_whose_range_holds_the_request():
+    from service.inference.onnx_policy import OnnxPolicy
+
+    def held_out_set(name, low, high, gap_n20, gap_n100):
+        figures = {"greedy_gap_n20": 9.0, "multistart_gap_n20": gap_n20, "greedy_gap_n100": 15.0}
+        figures["multistart_gap_n100"] = gap_n100
+        return {"name": name, "range_norm_min": low, "range_norm_max": high, "figures": figures}
+
+    manifest = {
+        "validation": {"greedy_gap_n20": 9.5, "multistart_gap_n20": 0.3},
+        "held_out": {
+            "sets": [held_out_set("trainer", 2.0, 11.0, 0.3, 3.5), held_out_set("map", 2.0, 6.5, -2.4, 1.1)]
+        },
+    }
+    policy = OnnxPolicy(None, manifest, {}, None, None)
+    inside_map = policy.start_gap(20, 3.0)  # both spans hold 3.0: the narrower, the map's
+    assert inside_map.gap_pct == -2.4 and "`map` (R/s 2.00-6.50) at n = 20" in inside_map.source
+    assert policy.start_gap(20, 9.0).gap_pct == 0.3  # only the trainer's span holds 9
+    assert policy.start_gap(90, 3.0).gap_pct == 1.1  # nearest size
+    assert policy.start_gap(20, 3.0, "greedy").gap_pct == 9.0
+    assert policy.start_gap(20, 40.0).gap_pct == 0.3  # outside both: the nearer span, the trainer's
+    assert policy.start_gap(20, 1.5).gap_pct == -2.4  # below both: equally near, the narrower
+    del manifest["held_out"]
+    fallback = policy.start_gap(20, 3.0)
+    assert fallback.gap_pct == 0.3 and fallback.source.startswith("validation")
+    assert OnnxPolicy(None, {}, {}, None, None).start_gap(20, 3.0) is None

@@ -51,3 +51,55 @@ def test_select_prints_both_sets_and_keeps_the_incumbent_on_a_tie(tmp_path, caps
     scores = [line.split("|")[-2] for line in out.splitlines() if line.startswith(f"| {last} |")]
     assert len(scores) == 6 and scores[0::2] == scores[1::2]  # two sets and the total, twice
     assert out.strip().endswith(f"chosen: {last}")
+
+
+def test_select_records_the_exported_checkpoints_held_out_figures_in_its_manifest(tmp_path, capsys):
+    import json
+
+    from model_export.average import policy_of_state
+    from model_export.export import export_policy
+
+    Trainer(tiny_config(tmp_path / "run")).run()
+    last = tmp_path / "run" / "last.pt"
+    state = torch.load(last, map_location="cpu", weights_only=False)
+    export_policy(policy_of_state(state), tmp_path / "model")
+    manifest_path = tmp_path / "model" / "manifest.json"
+    args = [
+        str(last),
+        "--per-cell",
+        "1",
+        "--sizes",
+        "8,12",
+        "--threads",
+        "1",
+        "--record-in",
+        str(manifest_path),
+    ]
+    assert select_main(args) == 0
+    out = capsys.readouterr().out
+    held_out = json.loads(manifest_path.read_text())["held_out"]
+    assert [s["name"] for s in held_out["sets"]] == ["trainer", "map"]
+    for recorded in held_out["sets"]:
+        # the printed table's row and the recorded figures are the same numbers
+        row = next(
+            line
+            for line in out.split(f"held-out set `{recorded['name']}`")[1].splitlines()
+            if line.startswith(f"| {last} |")
+        )
+        cells = [float(c) for c in row.split("|")[2:-1]]
+        figures = recorded["figures"]
+        expected = [figures[f"{k}_gap_n{n}"] for k in ("greedy", "multistart") for n in (8, 12)]
+        np.testing.assert_allclose(cells[:-1], expected, atol=0.006)
+        assert cells[-1] == pytest.approx(recorded["score"], abs=6e-4)
+        assert recorded["sizes"] == [8, 12] and 2.0 <= recorded["range_norm_min"] < recorded["range_norm_max"]
+    map_set = held_out["sets"][1]
+    assert map_set["range_sides"] == pytest.approx(2.884, abs=1e-3) and map_set["range_norm_max"] < 8.0
+
+    # a checkpoint that is not the exported one is refused, and nothing is written
+    other = tmp_path / "other.pt"
+    state["policy"] = {k: v + 1.0 if v.is_floating_point() else v for k, v in state["policy"].items()}
+    torch.save(state, other)
+    before = manifest_path.read_text()
+    with pytest.raises(SystemExit):
+        select_main([str(other), "--per-cell", "1", "--sizes", "8", "--record-in", str(manifest_path)])
+    assert "are not those of" in capsys.readouterr().err and manifest_path.read_text() == before

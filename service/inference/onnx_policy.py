@@ -26,6 +26,40 @@ PROVIDER = "CPUExecutionProvider"
 DEFAULT_TRAINED_ON = {"n_min": 10, "n_max": 200, "range_norm_min": 2.0, "range_norm_max": 30.0}
 
 
+@dataclass(frozen=True)
+class StartGap:
+    """A recorded gap of the policy to Clarke-Wright (%) and which figure of the manifest it is."""
+
+    gap_pct: float
+    source: str
+
+
+def gap_at_nearest_size(
+    figures: dict, n_points: int, strategy: str | None = None
+) -> tuple[float, int] | None:
+    """(gap, size) from per-size figures (`greedy_gap_n20`, `multistart_gap_n50`, ...) at the
+    size nearest n_points (ties: the smaller size): the better of greedy and multistart, or
+    only `strategy`'s. None when there are no per-size figures."""
+    by_size: dict[int, float] = {}
+    prefixes = ("greedy_gap_n", "multistart_gap_n") if strategy is None else (f"{strategy}_gap_n",)
+    for key, value in figures.items():
+        for prefix in prefixes:
+            if key.startswith(prefix) and isinstance(value, (int, float)):
+                size = int(key[len(prefix) :])
+                by_size[size] = min(by_size.get(size, float("inf")), float(value))
+    if not by_size:
+        return None
+    nearest = min(by_size, key=lambda size: (abs(size - n_points), size))
+    return by_size[nearest], nearest
+
+
+def _span_distance(held_out_set: dict, range_norm: float) -> tuple[float, float]:
+    """Sort key: (how far log R/s lies outside the set's span, the span's width in log R/s)."""
+    low, high = np.log(held_out_set["range_norm_min"]), np.log(held_out_set["range_norm_max"])
+    r = np.log(max(range_norm, 1e-300))
+    return max(low - r, r - high, 0.0), high - low
+
+
 class ModelLoadError(RuntimeError):
     """The model directory cannot be served: missing file, checksum mismatch, wrong interface."""
 
@@ -189,20 +223,34 @@ class OnnxPolicy:
         and multistart, or only `strategy`'s ("greedy" or "multistart").
         """
         validation = self.manifest.get("validation") or {}
-        by_size: dict[int, float] = {}
-        prefixes = ("greedy_gap_n", "multistart_gap_n") if strategy is None else (f"{strategy}_gap_n",)
-        for key, value in validation.items():
-            for prefix in prefixes:
-                if key.startswith(prefix) and isinstance(value, (int, float)):
-                    size = int(key[len(prefix) :])
-                    by_size[size] = min(by_size.get(size, float("inf")), float(value))
-        if not by_size:
-            if strategy is None:
-                return self.validation_gap_cw_pct
-            overall = validation.get(f"{strategy}_gap_cw_pct")
-            return float(overall) if isinstance(overall, (int, float)) else None
-        nearest = min(by_size, key=lambda size: (abs(size - n_points), size))
-        return by_size[nearest]
+        found = gap_at_nearest_size(validation, n_points, strategy)
+        if found is not None:
+            return found[0]
+        if strategy is None:
+            return self.validation_gap_cw_pct
+        overall = validation.get(f"{strategy}_gap_cw_pct")
+        return float(overall) if isinstance(overall, (int, float)) else None
+
+    def start_gap(self, n_points: int, range_norm: float, strategy: str | None = None) -> StartGap | None:
+        """The manifest's best evidence of how far the policy's routes are from Clarke-Wright's
+        on instances like this one (n points, normalised trip range R/s).
+
+        Prefers the held-out sets `uav-route select --record-in` stored (`held_out`): the
+        narrowest set whose instances' R/s span holds `range_norm` (else the set whose span is
+        nearest in log R/s), at its size nearest n_points. Without them, the run's validation
+        figures at the nearest validated size."""
+        sets = [s for s in (self.manifest.get("held_out") or {}).get("sets", []) if s.get("figures")]
+        if sets:
+            chosen = min(sets, key=lambda s: _span_distance(s, range_norm))
+            found = gap_at_nearest_size(chosen["figures"], n_points, strategy)
+            if found is not None:
+                gap, size = found
+                span = f"R/s {chosen['range_norm_min']:.2f}-{chosen['range_norm_max']:.2f}"
+                return StartGap(gap, f"held-out set `{chosen['name']}` ({span}) at n = {size}")
+        gap = self.validation_gap_cw_pct_at(n_points, strategy)
+        if gap is None:
+            return None
+        return StartGap(gap, "validation at the nearest validated size")
 
     @property
     def info(self) -> dict[str, Any]:

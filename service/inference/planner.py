@@ -12,8 +12,9 @@
   max(50 ms, 10 ms per point) without a better route). When the predicted greedy time
   does not fit `max_greedy_share` of the budget (all of it without refinement),
   Clarke-Wright + refine answers instead (`fallback: true`, with the reason); so it does
-  when the manifest's validation says the model is behind Clarke-Wright
-  at the validated size nearest n (`policy_gap_limit_pct`), or when the budget fits
+  when the manifest says the model is behind Clarke-Wright on instances like this one
+  (`policy_gap_limit_pct`; `OnnxPolicy.start_gap`: the held-out set whose R/s span holds
+  the request's, at the nearest size, else the run's validation), or when the budget fits
   greedy but no multistart search and greedy alone is behind: explicit strategies still
   use the model.
 - An explicit strategy runs alone (no local search unless `refine` is true), still
@@ -126,8 +127,8 @@ class PlannerSettings:
     classical_candidate: bool = True  # auto also scores Clarke-Wright and refines the better start
     search_if_within: float = 0.10  # search only when greedy is within this of Clarke-Wright
     max_greedy_share: float = 0.5  # with refinement, greedy must fit this share of the budget
-    # auto skips a model whose manifest says its best validation gap to Clarke-Wright is above
-    # this (%): its start would only cost refinement time (None: always try the model)
+    # auto skips a model whose manifest says its gap to Clarke-Wright on instances like the
+    # request is above this (%): its start would only cost refinement time (None: always try it)
     policy_gap_limit_pct: float | None = 0.0
 
     def __post_init__(self):
@@ -159,6 +160,11 @@ class _Outcome:
     fallback_reason: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
     stages: list[dict[str, Any]] = field(default_factory=list)
+
+
+def instance_range_norm(instance: Instance) -> float:
+    """The instance's normalised trip range R/s: R over the farthest point's distance from the base."""
+    return instance.max_trip_distance_m / max(float(instance.depot_distance_m.max()), 1e-300)
 
 
 def _stage(name: str, t0: float, instance: Instance, trips, mission_s: float | None = None) -> dict[str, Any]:
@@ -234,7 +240,7 @@ class RoutePlanner:
                 f"n = {n} task points is below the policy's trained range "
                 f"[{trained['n_min']:g}, {trained['n_max']:g}]"
             )
-        range_norm = instance.max_trip_distance_m / max(float(instance.depot_distance_m.max()), 1e-300)
+        range_norm = instance_range_norm(instance)
         if not trained["range_norm_min"] <= range_norm <= trained["range_norm_max"]:
             return (
                 f"range / map scale R/s = {range_norm:.3g} is outside the policy's trained range "
@@ -368,30 +374,29 @@ class RoutePlanner:
         groups, nodes = batch.groups, batch.n_nodes
         refine = refine_wanted is not False and self._refine is not None
         available_ms = (deadline - start) * 1000.0
-        gap = self.policy.validation_gap_cw_pct_at(instance.n_points)
-        if (
-            settings.policy_gap_limit_pct is not None
-            and gap is not None
-            and gap > settings.policy_gap_limit_pct
-        ):
+        limit = settings.policy_gap_limit_pct
+        range_norm = instance_range_norm(instance)
+        overall = self.policy.start_gap(instance.n_points, range_norm) if limit is not None else None
+        if overall is not None and overall.gap_pct > limit:
             reason = (
-                f"the model's validation gap to Clarke-Wright at this size is {gap:+.1f} % (manifest), above the "
-                f"{settings.policy_gap_limit_pct:+g} % that auto requires of a start"
+                f"the model's gap to Clarke-Wright for instances like this one (n = {instance.n_points}, "
+                f"R/s = {range_norm:.2f}) is {overall.gap_pct:+.1f} % (manifest: {overall.source}), above the "
+                f"{limit:+g} % that auto requires of a start"
             )
             return self._classical(instance, deadline, refine, reason)
         greedy_ms = costs.greedy_ms(groups, nodes) * settings.safety
-        greedy_gap = self.policy.validation_gap_cw_pct_at(instance.n_points, "greedy")
+        greedy = self.policy.start_gap(instance.n_points, range_norm, "greedy") if limit is not None else None
         if (
-            settings.policy_gap_limit_pct is not None
-            and greedy_gap is not None
-            and greedy_gap > settings.policy_gap_limit_pct
+            greedy is not None
+            and greedy.gap_pct > limit
             and greedy_ms + self._multistart_ms(batch)
             > available_ms * (settings.search_share if refine else 1.0)
         ):
             reason = (
                 f"the budget ({available_ms:.1f} ms to plan) fits greedy decoding but not a multistart search, "
-                f"and the model's greedy validation gap to Clarke-Wright at this size is {greedy_gap:+.1f} % "
-                f"(manifest), above the {settings.policy_gap_limit_pct:+g} % that auto requires of a start"
+                f"and the model's greedy gap to Clarke-Wright for instances like this one is "
+                f"{greedy.gap_pct:+.1f} % (manifest: {greedy.source}), above the {limit:+g} % that auto "
+                f"requires of a start"
             )
             return self._classical(instance, deadline, refine, reason)
         share = settings.max_greedy_share if refine else 1.0
