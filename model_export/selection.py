@@ -6,7 +6,7 @@ multistart (every first point) gaps to Clarke-Wright, in %:
 - `trainer`: the trainer's distribution (layouts, base placements, trip ranges from "many
   short trips" to "nearly one tour"), seed 4242, n = 20/50/100/150;
 - `map`: the benchmark's map, a 7 km square flown by the default UAV (R = 20.19 km, so
-  r = 2.88 / s with s the farthest point in sides: 2-6.5), seed 4343, n = 20/50/100/150/200,
+  r = 2.88 / s with s the farthest point in sides: mostly 2-6.5, 2.05-8.27 over the set), seed 4343, n = 20/50/100/150/200,
   the range where the issue's measure (uniform points, paper preset) lies.
 
 Each set has 4 instances per size x layout x base placement. No training run validates
