@@ -103,6 +103,8 @@ def record_held_out(
     manifest["held_out"] = {
         "rule": "model_export/selection.py (RULE): gaps to Clarke-Wright in %, greedy and multistart (every first point)",
         "command": command,
+        # the exported files these figures belong to: the server ignores them for other files
+        "files_sha256": {name: entry["sha256"] for name, entry in manifest["files"].items()},
         "score": round(float(np.mean([s["score"] for s in sets])), 4),
         "sets": sets,
     }

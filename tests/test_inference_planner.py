@@ -220,7 +220,8 @@ def test_auto_gates_the_model_on_the_held_out_set_in_the_requests_range(planner,
         },
     ]
     monkeypatch.setitem(planner.policy.manifest, "validation", behind)
-    monkeypatch.setitem(planner.policy.manifest, "held_out", {"sets": sets})
+    files_sha256 = {name: entry["sha256"] for name, entry in planner.policy.manifest["files"].items()}
+    monkeypatch.setitem(planner.policy.manifest, "held_out", {"files_sha256": files_sha256, "sets": sets})
     ahead = strict.plan(parsed_of(instance), None, 300.0)
     check(instance, ahead)
     assert not ahead.decoding["fallback"] and ahead.decoding["stages"][0]["name"] == "greedy"

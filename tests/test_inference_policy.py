@@ -130,8 +130,10 @@ def test_start_gap_reads_the_held_out_set_whose_range_holds_the_request():
 
     manifest = {
         "validation": {"greedy_gap_n20": 9.5, "multistart_gap_n20": 0.3},
+        "files": {"encoder.onnx": {"sha256": "ab"}},
         "held_out": {
-            "sets": [held_out_set("trainer", 2.0, 11.0, 0.3, 3.5), held_out_set("map", 2.0, 6.5, -2.4, 1.1)]
+            "files_sha256": {"encoder.onnx": "ab"},
+            "sets": [held_out_set("trainer", 2.0, 11.0, 0.3, 3.5), held_out_set("map", 2.0, 6.5, -2.4, 1.1)],
         },
     }
     policy = OnnxPolicy(None, manifest, {}, None, None)
@@ -142,6 +144,8 @@ def test_start_gap_reads_the_held_out_set_whose_range_holds_the_request():
     assert policy.start_gap(20, 3.0, "greedy").gap_pct == 9.0
     assert policy.start_gap(20, 40.0).gap_pct == 0.3  # outside both: the nearer span, the trainer's
     assert policy.start_gap(20, 1.5).gap_pct == -2.4  # below both: equally near, the narrower
+    manifest["files"]["encoder.onnx"]["sha256"] = "cd"  # recorded for other files: not read
+    assert policy.start_gap(20, 3.0).source.startswith("validation")
     del manifest["held_out"]
     fallback = policy.start_gap(20, 3.0)
     assert fallback.gap_pct == 0.3 and fallback.source.startswith("validation")

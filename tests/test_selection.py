@@ -79,6 +79,8 @@ def test_select_records_the_exported_checkpoints_held_out_figures_in_its_manifes
     out = capsys.readouterr().out
     held_out = json.loads(manifest_path.read_text())["held_out"]
     assert [s["name"] for s in held_out["sets"]] == ["trainer", "map"]
+    exported = json.loads(manifest_path.read_text())["files"]
+    assert held_out["files_sha256"] == {name: entry["sha256"] for name, entry in exported.items()}
     for recorded in held_out["sets"]:
         # the printed table's row and the recorded figures are the same numbers
         row = next(

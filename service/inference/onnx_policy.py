@@ -235,11 +235,17 @@ class OnnxPolicy:
         """The manifest's best evidence of how far the policy's routes are from Clarke-Wright's
         on instances like this one (n points, normalised trip range R/s).
 
-        Prefers the held-out sets `uav-route select --record-in` stored (`held_out`): the
-        narrowest set whose instances' R/s span holds `range_norm` (else the set whose span is
-        nearest in log R/s), at its size nearest n_points. Without them, the run's validation
-        figures at the nearest validated size."""
-        sets = [s for s in (self.manifest.get("held_out") or {}).get("sets", []) if s.get("figures")]
+        Prefers the held-out sets `uav-route select --record-in` stored (`held_out`, when its
+        `files_sha256` are the manifest's files): the narrowest set whose instances' R/s span
+        holds `range_norm` (else the set whose span is nearest in log R/s), at its size
+        nearest n_points. Without them, the run's validation figures at the nearest size."""
+        held_out = self.manifest.get("held_out") or {}
+        files_sha256 = {
+            name: entry.get("sha256") for name, entry in (self.manifest.get("files") or {}).items()
+        }
+        if held_out.get("files_sha256") != files_sha256:
+            held_out = {}  # recorded for other files (or without saying which): not evidence
+        sets = [s for s in held_out.get("sets", []) if s.get("figures")]
         if sets:
             chosen = min(sets, key=lambda s: _span_distance(s, range_norm))
             found = gap_at_nearest_size(chosen["figures"], n_points, strategy)
