@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.core.charging import ChargerParams
+from service.core.features import normalised_trip_range
 from service.core.instance import Instance
 
 SIDE_M = 7000.0
@@ -56,7 +57,7 @@ class BenchInstance:
 
     @property
     def range_norm(self) -> float:
-        return float(self.instance.max_trip_distance_m / self.instance.depot_distance_m.max())
+        return normalised_trip_range(self.instance)
 
 
 def points_and_base(

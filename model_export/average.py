@@ -97,7 +97,8 @@ def main(argv: list[str] | None = None) -> int:
         others = [(p, torch.load(p, map_location="cpu", weights_only=False)) for p in args.compare]
         named = [*zip(args.checkpoints, states), *others, (args.out, averaged)]
         held_out = HeldOutSet(f"seed {args.holdout_seed}", args.holdout_seed, sizes)
-        figures = held_out_figures([s for _, s in named], held_out, args.holdout_per_cell or cfg.val_per_cell)
+        per_cell = args.holdout_per_cell or cfg.val_per_cell
+        figures, _ = held_out_figures([s for _, s in named], held_out, per_cell)
         print(f"held-out set (seed {args.holdout_seed}), gap to Clarke-Wright %:")
         names = [f"{path} (epoch {state['epoch']})" for path, state in named]
         print("\n".join(figure_table(names, figures, sizes)), flush=True)

@@ -6,8 +6,9 @@ multistart (every first point) gaps to Clarke-Wright, in %:
 - `trainer`: the trainer's distribution (layouts, base placements, trip ranges from "many
   short trips" to "nearly one tour"), seed 4242, n = 20/50/100/150;
 - `map`: the benchmark's map, a 7 km square flown by the default UAV (R = 20.19 km, so
-  r = 2.88 / s with s the farthest point in sides: mostly 2-6.5, 2.05-8.27 over the set), seed 4343, n = 20/50/100/150/200,
-  the range where the issue's measure (uniform points, paper preset) lies.
+  r = 2.88 / s with s the farthest point in sides: mostly 2-6.5, 2.05-8.27 over the set),
+  seed 4343, n = 20/50/100/150/200, the range where the issue's measure (uniform points,
+  paper preset) lies.
 
 Each set has 4 instances per size x layout x base placement. No training run validates
 on either seed, so neither was selected on. The lowest score wins; ties keep the first
@@ -34,7 +35,6 @@ import torch
 
 from benchmarks.instances import SIDE_M as MAP_SIDE_M
 from model_export.average import policy_of_state
-from model_export.data import validation_set
 from model_export.rollout import PolicyRollout
 from model_export.train import reference_set, validation_gaps, validation_score
 from service.core.uav import UavParams
@@ -56,20 +56,18 @@ RULE = (
 )
 
 
-def held_out_figures(states: list[dict], held_out: HeldOutSet, per_cell: int) -> list[dict[str, float]]:
-    """`validation_gaps` of every checkpoint on one held-out set (the same instances for all)."""
+def held_out_figures(
+    states: list[dict], held_out: HeldOutSet, per_cell: int
+) -> tuple[list[dict[str, float]], tuple[float, float]]:
+    """`validation_gaps` of every checkpoint on one held-out set (the same instances for all),
+    and the smallest and largest normalised trip range R/s among its instances (the span
+    its figures speak for)."""
     batches, cw = reference_set(held_out.seed, per_cell, held_out.sizes, held_out.range_sides)
-    return [
+    figures = [
         validation_gaps(PolicyRollout(policy_of_state(s)), batches, cw, held_out.sizes, CPU) for s in states
     ]
-
-
-def range_span(held_out: HeldOutSet, per_cell: int) -> tuple[float, float]:
-    """The smallest and largest normalised trip range R/s among the set's instances."""
-    ranges = np.concatenate(
-        [b.range_norm for b in validation_set(held_out.seed, per_cell, held_out.sizes, held_out.range_sides)]
-    )
-    return float(ranges.min()), float(ranges.max())
+    ranges = np.concatenate([b.range_norm for b in batches])
+    return figures, (float(ranges.min()), float(ranges.max()))
 
 
 def exported_weights_match(state: dict, model_dir: Path) -> bool:
@@ -80,13 +78,15 @@ def exported_weights_match(state: dict, model_dir: Path) -> bool:
 
 
 def record_held_out(
-    manifest_path: Path, results: list[tuple[HeldOutSet, dict[str, float]]], per_cell: int, command: str
+    manifest_path: Path,
+    results: list[tuple[HeldOutSet, dict[str, float], tuple[float, float]]],
+    per_cell: int,
+    command: str,
 ) -> None:
-    """Store one checkpoint's figures on each held-out set under the manifest's `held_out`."""
+    """Store one checkpoint's figures (and each set's R/s span) under the manifest's `held_out`."""
     manifest = json.loads(manifest_path.read_text())
     sets = []
-    for held_out, figures in results:
-        low, high = range_span(held_out, per_cell)
+    for held_out, figures, (low, high) in results:
         sets.append(
             {
                 "name": held_out.name,
@@ -152,9 +152,9 @@ def main(argv: list[str] | None = None) -> int:
     for i, held_out in enumerate(RULE):
         if args.sizes:
             held_out = replace(held_out, sizes=tuple(int(n) for n in args.sizes.split(",")))
-        figures = held_out_figures(states, held_out, args.per_cell)
+        figures, span = held_out_figures(states, held_out, args.per_cell)
         scores[i] = [validation_score(f) for f in figures]
-        first_figures.append((held_out, figures[0]))
+        first_figures.append((held_out, figures[0], span))
         print(f"\nheld-out set `{held_out.name}` (seed {held_out.seed}), gap to Clarke-Wright %:")
         print("\n".join(figure_table(args.checkpoints, figures, held_out.sizes)), flush=True)
     total = scores.mean(axis=0)

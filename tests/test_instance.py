@@ -45,3 +45,12 @@ def test_charger_activation_below_hover_height():
 def test_point_at_the_base_is_fine():
     inst = Instance.build([5, 5], [[5, 5], [10, 5]])
     assert inst.depot_distance_m.tolist() == [0.0, 0.0, 5.0]
+
+
+def test_normalised_trip_range_is_the_range_over_the_farthest_point():
+    from service.core.features import normalised_trip_range, policy_frame
+
+    # base at (1000, 1000); the farthest point is (4000, 5000): a 3-4-5 triangle, 5 km away
+    instance = Instance.build([1000.0, 1000.0], [[2000.0, 1000.0], [4000.0, 5000.0]])
+    assert normalised_trip_range(instance) == pytest.approx(instance.max_trip_distance_m / 5000.0)
+    assert normalised_trip_range(instance) == pytest.approx(policy_frame(instance).range_norm)

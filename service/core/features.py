@@ -33,6 +33,11 @@ def normalise_coords(coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return shifted / scale[..., None, None], scale
 
 
+def normalised_trip_range(instance: Instance) -> float:
+    """The normalised trip range R/s: R over the farthest point's distance from the base."""
+    return instance.max_trip_distance_m / max(float(instance.depot_distance_m.max()), 1e-300)
+
+
 def policy_frame(instance: Instance) -> PolicyFrame:
     coords, scale = normalise_coords(instance.coords_m)
     scale_m = float(scale)

@@ -42,6 +42,7 @@ from service.api.convert import ParsedRequest
 from service.api.schemas import RouteRequest
 from service.cancellation import cancelled
 from service.core.evaluate import route_problems
+from service.core.features import normalised_trip_range
 from service.core.instance import Instance
 from service.core.trips import order_trips, trips_to_route
 from service.inference.decoding import (
@@ -162,11 +163,6 @@ class _Outcome:
     stages: list[dict[str, Any]] = field(default_factory=list)
 
 
-def instance_range_norm(instance: Instance) -> float:
-    """The instance's normalised trip range R/s: R over the farthest point's distance from the base."""
-    return instance.max_trip_distance_m / max(float(instance.depot_distance_m.max()), 1e-300)
-
-
 def _stage(name: str, t0: float, instance: Instance, trips, mission_s: float | None = None) -> dict[str, Any]:
     """One step of a plan, for the response: what ran, how long, and the mission time it reached."""
     ms = (time.perf_counter() - t0) * 1000.0
@@ -240,10 +236,10 @@ class RoutePlanner:
                 f"n = {n} task points is below the policy's trained range "
                 f"[{trained['n_min']:g}, {trained['n_max']:g}]"
             )
-        range_norm = instance_range_norm(instance)
-        if not trained["range_norm_min"] <= range_norm <= trained["range_norm_max"]:
+        r_norm = normalised_trip_range(instance)
+        if not trained["range_norm_min"] <= r_norm <= trained["range_norm_max"]:
             return (
-                f"range / map scale R/s = {range_norm:.3g} is outside the policy's trained range "
+                f"range / map scale R/s = {r_norm:.3g} is outside the policy's trained range "
                 f"[{trained['range_norm_min']:g}, {trained['range_norm_max']:g}]"
             )
         return None
@@ -375,17 +371,17 @@ class RoutePlanner:
         refine = refine_wanted is not False and self._refine is not None
         available_ms = (deadline - start) * 1000.0
         limit = settings.policy_gap_limit_pct
-        range_norm = instance_range_norm(instance)
-        overall = self.policy.start_gap(instance.n_points, range_norm) if limit is not None else None
+        r_norm = normalised_trip_range(instance)
+        overall = self.policy.start_gap(instance.n_points, r_norm) if limit is not None else None
         if overall is not None and overall.gap_pct > limit:
             reason = (
                 f"the model's gap to Clarke-Wright for instances like this one (n = {instance.n_points}, "
-                f"R/s = {range_norm:.2f}) is {overall.gap_pct:+.1f} % (manifest: {overall.source}), above the "
+                f"R/s = {r_norm:.2f}) is {overall.gap_pct:+.1f} % (manifest: {overall.source}), above the "
                 f"{limit:+g} % that auto requires of a start"
             )
             return self._classical(instance, deadline, refine, reason)
         greedy_ms = costs.greedy_ms(groups, nodes) * settings.safety
-        greedy = self.policy.start_gap(instance.n_points, range_norm, "greedy") if limit is not None else None
+        greedy = self.policy.start_gap(instance.n_points, r_norm, "greedy") if limit is not None else None
         if (
             greedy is not None
             and greedy.gap_pct > limit
