@@ -54,3 +54,7 @@ def test_normalised_trip_range_is_the_range_over_the_farthest_point():
     instance = Instance.build([1000.0, 1000.0], [[2000.0, 1000.0], [4000.0, 5000.0]])
     assert normalised_trip_range(instance) == pytest.approx(instance.max_trip_distance_m / 5000.0)
     assert normalised_trip_range(instance) == pytest.approx(policy_frame(instance).range_norm)
+    # every point at the base: s is taken as 1 m, as normalise_coords does, so R/s is R in metres
+    at_base = Instance.build([5.0, 5.0], [[5.0, 5.0]])
+    assert normalised_trip_range(at_base) == at_base.max_trip_distance_m
+    assert policy_frame(at_base).range_norm == at_base.max_trip_distance_m

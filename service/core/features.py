@@ -34,14 +34,15 @@ def normalise_coords(coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def normalised_trip_range(instance: Instance) -> float:
-    """The normalised trip range R/s: R over the farthest point's distance from the base."""
-    return instance.max_trip_distance_m / max(float(instance.depot_distance_m.max()), 1e-300)
+    """The normalised trip range R/s: R over the farthest point's distance from the base
+    (s = 1 m when every point is at the base, as in `normalise_coords`)."""
+    farthest_m = float(instance.depot_distance_m.max())
+    return instance.max_trip_distance_m / (farthest_m if farthest_m > 0.0 else 1.0)
 
 
 def policy_frame(instance: Instance) -> PolicyFrame:
     coords, scale = normalise_coords(instance.coords_m)
-    scale_m = float(scale)
-    return PolicyFrame(coords=coords, range_norm=instance.max_trip_distance_m / scale_m, scale_m=scale_m)
+    return PolicyFrame(coords=coords, range_norm=normalised_trip_range(instance), scale_m=float(scale))
 
 
 def symmetric_transforms(coords: np.ndarray, count: int = 8) -> np.ndarray:
