@@ -230,3 +230,28 @@ def test_against_reference_joins_on_instances_and_gives_both_gaps(tmp_path, caps
     entry = recorded["benchmark_against_reference"]
     assert entry["command"] == "uav-route bench --suite policy" and entry["reference"] == "pyvrp@10000ms"
     assert entry["figures"]["greedy"]["20"] == {"instances": 2, "ratio_pct": 2.5, "mean_gap_pct": 5.0}
+
+
+def test_policy_history_rows_every_kept_version_against_the_current_reference(tmp_path, capsys):
+    from benchmarks.policy_history import kept_runs
+    from benchmarks.policy_history import main as history_main
+
+    header = "preset,set_name,n,index,method,solved,mission_time_s\n"
+    results = tmp_path / "results"
+    for folder, body in {
+        "policy": "paper,u,20,0,pyvrp@10000ms,True,100\npaper,u,20,0,multistart,True,101\n"
+        "paper,u,20,0,greedy,True,110\npaper,u,20,0,cw,True,103\n",
+        # an older run with its own (slower) PyVRP: the current run's is the reference
+        "policy_v1.2": "paper,u,20,0,pyvrp@10000ms,True,90\npaper,u,20,0,multistart,True,104\n"
+        "paper,u,20,0,greedy,True,120\n",
+        "policy_v1.10": "paper,u,20,0,multistart,True,102\npaper,u,20,0,greedy,True,115\n",
+    }.items():
+        (results / folder).mkdir(parents=True)
+        (results / folder / "raw.csv").write_text(header + body)
+    (results / "policy_vnotes").mkdir()  # not a version: ignored
+    assert [v for v, _ in kept_runs(results)] == ["1.10", "1.2"]  # numeric order, newest first
+    assert history_main(["--results", str(results), "--current", "1.11"]) == 0
+    out = capsys.readouterr().out
+    multistart = out.split("| greedy |")[0]
+    assert "| 1.11 | +1.00 % |\n| 1.10 | +2.00 % |\n| 1.2 | +4.00 % |\n| cw | +3.00 % |" in multistart
+    assert "| 1.11 | +10.00 % |\n| 1.10 | +15.00 % |\n| 1.2 | +20.00 % |" in out
