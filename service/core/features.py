@@ -25,19 +25,22 @@ class PolicyFrame:
     scale_m: float  # s
 
 
+def frame_scale_m(farthest_m):
+    """The scale s: the farthest point's distance from the base, 1 m when every point is at
+    the base (so the frame stays finite). Works on arrays (batched) and floats."""
+    return np.where(farthest_m > 0.0, farthest_m, 1.0)
+
+
 def normalise_coords(coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Batched (..., n+1, 2) -> base-centred coords with max point norm 1, and the scale s."""
     shifted = coords - coords[..., :1, :]
-    scale = np.linalg.norm(shifted, axis=-1).max(axis=-1)
-    scale = np.where(scale > 0.0, scale, 1.0)
+    scale = frame_scale_m(np.linalg.norm(shifted, axis=-1).max(axis=-1))
     return shifted / scale[..., None, None], scale
 
 
 def normalised_trip_range(instance: Instance) -> float:
-    """The normalised trip range R/s: R over the farthest point's distance from the base
-    (s = 1 m when every point is at the base, as in `normalise_coords`)."""
-    farthest_m = float(instance.depot_distance_m.max())
-    return instance.max_trip_distance_m / (farthest_m if farthest_m > 0.0 else 1.0)
+    """The normalised trip range R/s, with s from `frame_scale_m`."""
+    return instance.max_trip_distance_m / float(frame_scale_m(instance.depot_distance_m.max()))
 
 
 def policy_frame(instance: Instance) -> PolicyFrame:
