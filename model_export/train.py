@@ -30,6 +30,7 @@ from __future__ import annotations
 import copy
 import csv
 import json
+import math
 import os
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -63,7 +64,8 @@ def check_choices(settings) -> None:
 class Phase:
     """A stretch of the curriculum: sizes drawn uniformly from [n_min, n_max] for `minutes`
     of optimiser time; `lr`, `leader_coef`, `first_step_target`, `first_step_coef` and
-    `objective` override the config's for this phase (None: the config's)."""
+    `objective` override the config's for this phase (None: the config's). With `lr_end` the
+    learning rate follows a cosine from the phase's lr down to `lr_end` over its minutes."""
 
     n_min: int
     n_max: int
@@ -73,6 +75,7 @@ class Phase:
     first_step_target: str | None = None
     first_step_coef: float | None = None
     objective: str | None = None
+    lr_end: float | None = None
 
     def __post_init__(self):
         check_choices(self)
@@ -81,6 +84,14 @@ class Phase:
         """This phase's value of a training setting, or the config's where the phase sets none."""
         own = getattr(self, name)
         return getattr(cfg, name) if own is None else own
+
+    def lr_at(self, minutes_in: float, cfg: TrainConfig) -> float:
+        """The learning rate `minutes_in` minutes of optimiser time into this phase."""
+        lr = self.setting("lr", cfg)
+        if self.lr_end is None or self.minutes <= 0:
+            return lr
+        done = min(max(minutes_in / self.minutes, 0.0), 1.0)
+        return self.lr_end + (lr - self.lr_end) * 0.5 * (1.0 + math.cos(math.pi * done))
 
 
 @dataclass
@@ -301,12 +312,16 @@ class Trainer:
 
     # -- training ------------------------------------------------------------------
     def phase_now(self) -> Phase | None:
+        return self.phase_and_minutes_in()[0]
+
+    def phase_and_minutes_in(self) -> tuple[Phase | None, float]:
+        """The phase the optimiser clock is in and how many minutes into it (None at the end)."""
         minutes = self.elapsed_s / 60.0
         for phase in self.cfg.phases:
             if minutes < phase.minutes:
-                return phase
+                return phase, minutes
             minutes -= phase.minutes
-        return None
+        return None, minutes
 
     def train_step(self, phase: Phase) -> dict:
         """One optimiser step of the phase's objective: "rl" (the baseline's REINFORCE),
@@ -392,10 +407,10 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         window: list[dict] = []
         while True:
-            phase = self.phase_now()
+            phase, minutes_in = self.phase_and_minutes_in()
             if phase is None or (cfg.max_steps is not None and self.step >= cfg.max_steps):
                 break
-            lr = phase.setting("lr", cfg)
+            lr = phase.lr_at(minutes_in, cfg)
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
             start = time.perf_counter()

@@ -140,6 +140,28 @@ def test_a_phase_can_set_its_own_learning_rate_and_leader_factor(tmp_path, monke
     assert (again.lr, again.leader_coef) == (3e-5, 4.0)
 
 
+def test_a_phase_with_lr_end_decays_the_learning_rate_on_a_cosine():
+    cfg = TrainConfig(lr=1e-4)
+    phase = Phase(20, 200, 10.0, lr=3e-5, lr_end=1e-5)
+    # cosine from 3e-5 to 1e-5 over 10 minutes: halfway is the midpoint, the ends are the ends
+    assert [phase.lr_at(m, cfg) for m in (0.0, 5.0, 10.0, 12.0)] == pytest.approx([3e-5, 2e-5, 1e-5, 1e-5])
+    assert phase.lr_at(2.5, cfg) == pytest.approx(1e-5 + 2e-5 * (1 + np.cos(np.pi / 4)) / 2)
+    assert Phase(20, 200, 10.0, lr_end=1e-5).lr_at(0.0, cfg) == pytest.approx(1e-4)  # from the config's lr
+    assert Phase(20, 200, 10.0, lr=3e-5).lr_at(9.0, cfg) == 3e-5  # no lr_end: constant
+    assert TrainConfig.from_dict(TrainConfig(phases=[phase]).to_dict()).phases[0].lr_end == 1e-5
+
+
+def test_the_trainer_sets_the_decayed_learning_rate_of_its_phase(tmp_path):
+    cfg = tiny_config(tmp_path / "run")
+    cfg.phases = [Phase(6, 10, 10.0, lr=3e-5, lr_end=1e-5)]
+    trainer = Trainer(cfg)
+    trainer.elapsed_s = 5.0 * 60.0  # resumed halfway through the phase
+    cfg.max_steps = 1
+    trainer.run()
+    (lr,) = [g["lr"] for g in trainer.optimizer.param_groups]
+    assert lr == pytest.approx(2e-5)  # set before the step, at 5 of the 10 minutes
+
+
 def test_first_step_loss_expected_advantage_or_cross_entropy_to_the_best_greedy_start():
     p = torch.tensor([[0.1, 0.2, 0.3, 0.4], [0.25, 0.25, 0.25, 0.25]])  # base, then points 1-3
     first_logp = p.log()
