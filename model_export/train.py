@@ -79,6 +79,8 @@ class Phase:
 
     def __post_init__(self):
         check_choices(self)
+        if self.lr_end is not None and not self.lr_end > 0:
+            raise ValueError(f"lr_end {self.lr_end!r}: a learning rate above 0")
 
     def setting(self, name: str, cfg: TrainConfig):
         """This phase's value of a training setting, or the config's where the phase sets none."""

@@ -149,6 +149,8 @@ def test_a_phase_with_lr_end_decays_the_learning_rate_on_a_cosine():
     assert Phase(20, 200, 10.0, lr_end=1e-5).lr_at(0.0, cfg) == pytest.approx(1e-4)  # from the config's lr
     assert Phase(20, 200, 10.0, lr=3e-5).lr_at(9.0, cfg) == 3e-5  # no lr_end: constant
     assert TrainConfig.from_dict(TrainConfig(phases=[phase]).to_dict()).phases[0].lr_end == 1e-5
+    with pytest.raises(ValueError, match="lr_end"):
+        Phase(20, 200, 10.0, lr_end=0.0)
 
 
 def test_the_trainer_sets_the_decayed_learning_rate_of_its_phase(tmp_path):
