@@ -10,7 +10,8 @@ multistart (every first point) gaps to Clarke-Wright, in %:
   seed 4343, n = 20/50/100/150/200, the range where the issue's measure (uniform points,
   paper preset) lies.
 
-Each set has 4 instances per size x layout x base placement. No training run validates
+Each set has 8 instances per size x layout x base placement (4 until session 12, when
+two more epochs in a weight mean moved a score by more than the margin between versions). No training run validates
 on either seed, so neither was selected on. The lowest score wins; ties keep the first
 checkpoint (the incumbent):
 
@@ -130,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "checkpoints", nargs="+", help="trainer checkpoints (.pt); the first is the incumbent"
     )
-    parser.add_argument("--per-cell", type=int, default=4, help="instances per size x layout x base cell")
+    parser.add_argument("--per-cell", type=int, default=8, help="instances per size x layout x base cell")
     parser.add_argument(
         "--sizes", help="comma-separated sizes for both sets instead of the rule's (quick looks)"
     )
