@@ -16,6 +16,7 @@ from service.solvers.local_search import (
     SearchStats,
     cold_start_pays,
     local_search,
+    pyvrp_overrun_s,
     refine,
     refine_with_pyvrp,
 )
@@ -213,3 +214,27 @@ def test_a_long_refinement_also_runs_pyvrp_from_its_own_start(monkeypatch):
     assert trips_mission_time_s(instance, trips) <= trips_mission_time_s(
         instance, order_trips(instance, start)
     )
+
+
+def test_pyvrp_stops_earlier_before_the_deadline_on_larger_instances(monkeypatch):
+    """The overrun reserve grows with n: 1.5 ms at n = 20 (a 10 ms budget still fits
+    PyVRP), 6 ms at n = 200, and the search is handed the deadline less that reserve."""
+    import service.solvers.pyvrp_adapter as adapter
+
+    assert pyvrp_overrun_s(20) == pytest.approx(0.0015)
+    assert pyvrp_overrun_s(200) == pytest.approx(0.006)
+    handed = []
+    real = adapter.run_pyvrp
+
+    def spy(instance, deadline, *args, **kwargs):
+        handed.append(deadline)
+        return real(instance, deadline, *args, **kwargs)
+
+    monkeypatch.setattr(adapter, "run_pyvrp", spy)
+    instance = uniform_instance(20, seed=9)
+    start = clarke_wright_trips(instance)
+    deadline = time.perf_counter() + 0.008
+    trips = refine_with_pyvrp(instance, start, deadline)
+    assert handed == [pytest.approx(deadline - 0.0015)]
+    assert time.perf_counter() < deadline + DEADLINE_MARGIN_S
+    assert_feasible_trips(instance, trips)

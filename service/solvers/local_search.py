@@ -40,7 +40,6 @@ NUM_NEIGHBOURS = 10
 RANGE_GUARD_M = 1e-6
 MIN_GAIN_M = 1e-7
 REFINE_METHODS = ("auto", "numpy", "pyvrp")
-PYVRP_OVERRUN_S = 0.0035  # PyVRP checks its stop between iterations: up to ~3 ms late at n = 200
 COLD_START_MIN_S = 0.4  # below this much PyVRP time a warm start alone does better (measured)
 
 
@@ -400,7 +399,7 @@ def refine_with_pyvrp(
 ) -> list[list[int]]:
     """Seed PyVRP with `trips`, run it until `deadline`; the better (mission time) of seed and result.
 
-    PyVRP's search stops `PYVRP_OVERRUN_S` before the deadline (its last iteration runs
+    PyVRP's search stops `pyvrp_overrun_s` before the deadline (its last iteration runs
     past it), or after `patience_s` without a better route (None: never). When too
     little time is left to set PyVRP up, the seed comes back unchanged. `setup`
     (pyvrp_adapter.PyvrpSetup) reuses an earlier run's PyVRP data and local search.
@@ -408,7 +407,7 @@ def refine_with_pyvrp(
     from service.solvers.pyvrp_adapter import run_pyvrp
 
     seed_trips = order_trips(instance, trips)
-    search_deadline = deadline - PYVRP_OVERRUN_S
+    search_deadline = deadline - pyvrp_overrun_s(instance.n_points)
     if not pyvrp_worthwhile(instance, search_deadline):
         return seed_trips
     run = run_pyvrp(
@@ -420,6 +419,15 @@ def refine_with_pyvrp(
     if trips_mission_time_s(instance, found) < trips_mission_time_s(instance, seed_trips):
         return found
     return seed_trips
+
+
+def pyvrp_overrun_s(n_points: int) -> float:
+    """How long before the deadline PyVRP's search must stop: it checks its stop between
+    iterations and then converts and checks the route. Measured (CW start, 3-6 ms runs,
+    8 instances each): up to 0.9 / 1.9 / 3.7 / 4.7 ms late at n = 20 / 50 / 100 / 200;
+    this is 1.5 / 2.25 / 3.5 / 6 ms (until session 12 a flat 3.5 ms, which kept PyVRP out
+    of a 10 ms budget at n = 20)."""
+    return 0.001 + 2.5e-5 * n_points
 
 
 def pyvrp_setup_s(n_points: int) -> float:
@@ -473,7 +481,7 @@ def cold_start_pays(instance: Instance, deadline: float) -> bool:
     n = 100-200 with 1 s, the two halves give 0.4-0.7 % from the best known against 0.8-1.5 %
     for the warm start alone. PyVRP's construction (~0.2 ms per point) cannot be cut short.
     """
-    left_s = deadline - PYVRP_OVERRUN_S - time.perf_counter()
+    left_s = deadline - pyvrp_overrun_s(instance.n_points) - time.perf_counter()
     return left_s >= max(COLD_START_MIN_S, 8 * 2.5e-4 * instance.n_points) and not cancelled()
 
 
@@ -489,7 +497,7 @@ def _better_of_a_cold_start(
     from service.solvers.pyvrp_adapter import run_pyvrp
 
     now = time.perf_counter()
-    middle = now + (deadline - PYVRP_OVERRUN_S - now) / 2.0
+    middle = now + (deadline - pyvrp_overrun_s(instance.n_points) - now) / 2.0
     run = run_pyvrp(instance, middle, seed=seed, patience_s=patience_s, setup=setup)
     if run.trips is None:
         return trips
@@ -499,11 +507,11 @@ def _better_of_a_cold_start(
 
 __all__ = [
     "COLD_START_MIN_S",
-    "PYVRP_OVERRUN_S",
     "REFINE_METHODS",
     "SearchStats",
     "cold_start_pays",
     "local_search",
+    "pyvrp_overrun_s",
     "pyvrp_setup_s",
     "pyvrp_worthwhile",
     "refine",
