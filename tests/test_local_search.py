@@ -217,12 +217,12 @@ def test_a_long_refinement_also_runs_pyvrp_from_its_own_start(monkeypatch):
 
 
 def test_pyvrp_stops_earlier_before_the_deadline_on_larger_instances(monkeypatch):
-    """The overrun reserve grows with n: 1.5 ms at n = 20 (a 10 ms budget still fits
-    PyVRP), 6 ms at n = 200, and the search is handed the deadline less that reserve."""
+    """The overrun reserve grows with n up to 3.5 ms at n = 100: 1.5 ms at n = 20 (a 10 ms
+    budget still fits PyVRP), and the search is handed the deadline less that reserve."""
     import service.solvers.pyvrp_adapter as adapter
 
     assert pyvrp_overrun_s(20) == pytest.approx(0.0015)
-    assert pyvrp_overrun_s(200) == pytest.approx(0.006)
+    assert pyvrp_overrun_s(100) == pyvrp_overrun_s(1000) == pytest.approx(0.0035)
     handed = []
     real = adapter.run_pyvrp
 

@@ -423,11 +423,15 @@ def refine_with_pyvrp(
 
 def pyvrp_overrun_s(n_points: int) -> float:
     """How long before the deadline PyVRP's search must stop: it checks its stop between
-    iterations and then converts and checks the route. Measured (CW start, 3-6 ms runs,
-    8 instances each): up to 0.9 / 1.9 / 3.7 / 4.7 ms late at n = 20 / 50 / 100 / 200;
-    this is 1.5 / 2.25 / 3.5 / 6 ms (until session 12 a flat 3.5 ms, which kept PyVRP out
-    of a 10 ms budget at n = 20)."""
-    return 0.001 + 2.5e-5 * n_points
+    iterations and then converts and checks the route. Measured from a Clarke-Wright start
+    (3-6 ms runs, 8 instances each): up to 0.9 / 1.9 / 3.7 / 4.7 ms late at n = 20 / 50 /
+    100 / 200. This is 1.5 / 2.25 / 3.5 ms at n = 20 / 50 / 100 and 3.5 ms from n = 100 up
+    (until session 12 a flat 3.5 ms, which kept PyVRP out of a 10 ms budget at n = 20).
+    Larger instances run later still (15-150 ms runs: median 2.1 / 4.2 / 7.3 ms, at most
+    7.3 / 10 / 33 ms at n = 200 / 500 / 1000), but there the planner's own reserve (per
+    point and a share of the budget) absorbs it: the large suite keeps every budget with
+    3.5 ms, and a reserve growing with n only cost PyVRP time (0.1-0.5 % longer missions)."""
+    return min(0.001 + 2.5e-5 * n_points, 0.0035)
 
 
 def pyvrp_setup_s(n_points: int) -> float:
