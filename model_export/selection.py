@@ -12,8 +12,8 @@ multistart (every first point) gaps to Clarke-Wright, in %:
 
 Each set has 8 instances per size x layout x base placement (4 until session 12, when
 two more epochs in a weight mean moved a score by more than the margin between
-versions). No training run validates on either seed, so neither was selected on. The lowest score wins; ties keep the first
-checkpoint (the incumbent):
+versions). No training run validates on either seed, so neither was selected on. The
+lowest score wins; ties keep the first checkpoint (the incumbent):
 
     uav-route select checkpoints/policy/trainer_state.pt candidates/x/trainer_state.pt
 
