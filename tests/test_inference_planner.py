@@ -230,3 +230,12 @@ def test_auto_gates_the_model_on_the_held_out_set_in_the_requests_range(planner,
     check(instance, fallback)
     reason = fallback.decoding["fallback_reason"]
     assert fallback.decoding["fallback"] and "+0.5 %" in reason and "held-out set `trainer`" in reason
+
+
+def test_warm_up_freezes_what_is_loaded_out_of_the_collectors_reach(planner):
+    """A full collection walking the loaded model and solvers paused a 10 ms request by
+    15-22 ms; after warm-up they are frozen, so collections only walk newer objects."""
+    import gc
+
+    assert planner.warmed_up
+    assert gc.get_freeze_count() > 0

@@ -238,3 +238,23 @@ def test_pyvrp_stops_earlier_before_the_deadline_on_larger_instances(monkeypatch
     assert handed == [pytest.approx(deadline - 0.0015)]
     assert time.perf_counter() < deadline + DEADLINE_MARGIN_S
     assert_feasible_trips(instance, trips)
+
+
+def test_a_short_budget_goes_to_pyvrp_before_our_search_up_to_100_points():
+    """With PyVRP fitting, our search stops three set-ups plus the stop reserve before
+    the deadline (n <= 100); when PyVRP cannot fit, or above 100 points, it has it all."""
+    from service.solvers.local_search import _local_search_deadline, pyvrp_setup_s
+
+    n50, n100, n200 = (
+        uniform_instance(50, seed=10),
+        uniform_instance(100, seed=10),
+        uniform_instance(200, seed=10),
+    )
+    assert pyvrp_setup_s(50) == pytest.approx(0.00225)
+    deadline = time.perf_counter() + 0.008
+    early = deadline - pyvrp_overrun_s(50) - 3 * pyvrp_setup_s(50)
+    assert _local_search_deadline(n50, deadline, "auto") == pytest.approx(early)
+    assert _local_search_deadline(n50, deadline, "numpy") == deadline
+    assert _local_search_deadline(n100, deadline, "auto") == deadline  # 8 ms fit no PyVRP at n = 100
+    long = time.perf_counter() + 1.0
+    assert _local_search_deadline(n200, long, "auto") == long

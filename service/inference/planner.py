@@ -29,6 +29,7 @@ nodes, decoder-step time against rollouts x nodes): the `CostModel` that `auto` 
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from dataclasses import dataclass, field
@@ -222,6 +223,10 @@ class RoutePlanner:
         instance = Instance.build([0.0, 0.0], rng.uniform(-5000.0, 5000.0, (30, 2)))
         parsed = ParsedRequest(instance, [None] * instance.n_points, False, None)
         self.plan(parsed, None, 30.0)
+        # what is loaded now lives as long as the process: out of the collector's reach, a
+        # full collection no longer walks it (measured: a 15-22 ms pause inside a 10 ms request)
+        gc.collect()
+        gc.freeze()
         self.warmed_up = True
         return self.costs
 

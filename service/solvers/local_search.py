@@ -40,6 +40,7 @@ NUM_NEIGHBOURS = 10
 RANGE_GUARD_M = 1e-6
 MIN_GAIN_M = 1e-7
 REFINE_METHODS = ("auto", "numpy", "pyvrp")
+PYVRP_FIRST_MAX_POINTS = 100  # up to this size a short budget goes to PyVRP before our search
 COLD_START_MIN_S = 0.4  # below this much PyVRP time a warm start alone does better (measured)
 
 
@@ -435,8 +436,13 @@ def pyvrp_overrun_s(n_points: int) -> float:
 
 
 def pyvrp_setup_s(n_points: int) -> float:
-    """PyVRP's set-up time (data, neighbours, operators): ~0.7 ms at n = 20, ~35 ms at
-    n = 1000 on an idle core; with margin."""
+    """PyVRP's set-up time (data, neighbours, operators), with margin. Measured median /
+    most: 0.7 / 1.3, 1.3 / 1.8, 2.3 / 3.0 and 5.0 / 5.9 ms at n = 20 / 50 / 100 / 200, ~35
+    ms at n = 1000, on an idle core. Up to n = 100: 0.5 ms + 35 us per point (1.2 / 2.25 /
+    4 ms); above, 1 ms + 50 us per point (the estimate at every size until session 12; the
+    tighter one let PyVRP overrun 300 ms budgets at n = 1000)."""
+    if n_points <= PYVRP_FIRST_MAX_POINTS:
+        return 0.0005 + 3.5e-5 * n_points
     return 0.001 + 5e-5 * n_points
 
 
@@ -465,7 +471,7 @@ def refine(
         raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
     if method == "pyvrp":
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
-    improved = local_search(instance, trips, deadline, seed=seed)
+    improved = local_search(instance, trips, _local_search_deadline(instance, deadline, method), seed=seed)
     if method == "auto":
         setup = None
         if cold_start_pays(instance, deadline):
@@ -475,6 +481,21 @@ def refine(
             improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s, setup)
         return refine_with_pyvrp(instance, improved, deadline, seed, patience_s, setup)
     return improved
+
+
+def _local_search_deadline(instance: Instance, deadline: float, method: str) -> float:
+    """When our local search must stop. For "auto" up to `PYVRP_FIRST_MAX_POINTS` points,
+    early enough to leave PyVRP three times its set-up and its stop reserve, whenever
+    PyVRP fits at all: with 10 ms at n = 50 PyVRP then gets nearly all of it (1.4-2.3 %
+    shorter missions than our search's local optimum; at n = 1000 the same rule was
+    worse). With long budgets our search reaches its local optimum first, as before."""
+    n = instance.n_points
+    if method != "auto" or n > PYVRP_FIRST_MAX_POINTS:
+        return deadline
+    pyvrp_from = deadline - pyvrp_overrun_s(n)
+    if pyvrp_from - time.perf_counter() <= 2.0 * pyvrp_setup_s(n):
+        return deadline  # PyVRP will not run: our search has it all
+    return pyvrp_from - 3.0 * pyvrp_setup_s(n)
 
 
 def cold_start_pays(instance: Instance, deadline: float) -> bool:
@@ -511,6 +532,7 @@ def _better_of_a_cold_start(
 
 __all__ = [
     "COLD_START_MIN_S",
+    "PYVRP_FIRST_MAX_POINTS",
     "REFINE_METHODS",
     "SearchStats",
     "cold_start_pays",
