@@ -464,8 +464,10 @@ def refine(
     "numpy": our local search; "pyvrp": PyVRP seeded with the trips; "auto": our local
     search to a local optimum, then PyVRP seeded with it for the time left when that
     is long enough to pay for PyVRP's set-up (with 0.4 s or more, PyVRP first runs from
-    its own start for half of it, and the better route seeds the second half). PyVRP
-    stops early after `patience_s` without improvement (None: it runs to the deadline).
+    its own start for half of it, and the better route seeds the second half; up to 100
+    points our search stops early enough to leave PyVRP its minimum, see
+    `_local_search_deadline`). PyVRP stops early after `patience_s` without improvement
+    (None: it runs to the deadline).
     """
     if method not in REFINE_METHODS:
         raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
