@@ -495,7 +495,7 @@ def _local_search_deadline(instance: Instance, deadline: float, method: str) -> 
     if method != "auto" or n > PYVRP_FIRST_MAX_POINTS:
         return deadline
     pyvrp_from = deadline - pyvrp_overrun_s(n)
-    if pyvrp_from - time.perf_counter() <= 2.0 * pyvrp_setup_s(n):
+    if not pyvrp_worthwhile(instance, pyvrp_from):
         return deadline  # PyVRP will not run: our search has it all
     return pyvrp_from - 3.0 * pyvrp_setup_s(n)
 
