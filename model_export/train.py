@@ -7,7 +7,13 @@ Two baselines:
   the expected cost sum_a p(a) (L_a - mean) / mean. This trains the single greedy
   rollout from the base too, which plain multi-start training never does. With
   `first_step_target` "best_greedy" it is instead the cross-entropy towards the start
-  whose greedy rollout (an extra rollout without gradients) is shortest. With
+  whose greedy rollout (an extra rollout without gradients) is shortest, and with
+  "soft_greedy" the cross-entropy towards a soft target over the starts, softmax of
+  -(G_a - min G) / (T mean G) for the greedy lengths G and `first_step_temperature` T:
+  a sampled rollout ranks the starts little better than chance from n = 50 up (rank
+  correlation 0.29 with the greedy ranking at n = 50 for 1.9), the greedy lengths are
+  what the served greedy decoding flies, and the soft target does not single out one
+  start among near-ties as "best_greedy" does. With
   `leader_coef` > 1 the best rollout of each instance (the leader) gets its advantage
   multiplied by that factor in both terms (Leader Reward, Wang et al. 2024): what is
   served is the best of several rollouts (multistart) or the most likely one (greedy),
@@ -45,7 +51,7 @@ from model_export.imitation import TripTeacher, local_search_trips
 from model_export.model import AttentionPolicy, PolicyConfig
 from model_export.rollout import PolicyRollout
 
-FIRST_STEP_TARGETS = ("expected", "best_greedy")
+FIRST_STEP_TARGETS = ("expected", "best_greedy", "soft_greedy")
 OBJECTIVES = ("rl", "imitation", "both")
 
 
@@ -53,18 +59,22 @@ CHOICES = {"first_step_target": FIRST_STEP_TARGETS, "objective": OBJECTIVES}
 
 
 def check_choices(settings) -> None:
-    """ValueError naming the setting when a Phase's or TrainConfig's choice is not a known one."""
+    """ValueError naming the setting when a Phase's or TrainConfig's choice is not a known one
+    or its first-step temperature is not above 0."""
     for name, choices in CHOICES.items():
         value = getattr(settings, name)
         if value is not None and value not in choices:
             raise ValueError(f"{name} {value!r}: choose from {choices}")
+    temperature = settings.first_step_temperature
+    if temperature is not None and not temperature > 0:
+        raise ValueError(f"first_step_temperature {temperature!r}: a fraction above 0")
 
 
 @dataclass
 class Phase:
     """A stretch of the curriculum: sizes drawn uniformly from [n_min, n_max] for `minutes`
-    of optimiser time; `lr`, `leader_coef`, `first_step_target`, `first_step_coef` and
-    `objective` override the config's for this phase (None: the config's). With `lr_end` the
+    of optimiser time; `lr`, `leader_coef`, `first_step_target`, `first_step_coef`,
+    `first_step_temperature` and `objective` override the config's for this phase (None: the config's). With `lr_end` the
     learning rate follows a cosine from the phase's lr down to `lr_end` over its minutes."""
 
     n_min: int
@@ -74,6 +84,7 @@ class Phase:
     leader_coef: float | None = None
     first_step_target: str | None = None
     first_step_coef: float | None = None
+    first_step_temperature: float | None = None
     objective: str | None = None
     lr_end: float | None = None
 
@@ -106,7 +117,8 @@ class TrainConfig:
     max_rollouts: int = 100  # forced starts per instance (a random subset when n is larger)
     baseline: str = "pomo"
     first_step_coef: float = 1.0
-    first_step_target: str = "expected"  # or "best_greedy": see first_step_loss
+    first_step_target: str = "expected"  # or "best_greedy" / "soft_greedy": see first_step_loss
+    first_step_temperature: float = 0.03  # of "soft_greedy", a fraction of the mean greedy length
     leader_coef: float = 1.0  # weight of each instance's best rollout's advantage (1: plain POMO)
     objective: str = "rl"  # "imitation" of local-search teachers, or "both" (see Trainer.train_step)
     imitation_batch: int = 64  # instances per optimiser step of the imitation term
@@ -161,6 +173,7 @@ def first_step_loss(
     starts: torch.Tensor,
     advantage: torch.Tensor,
     greedy_length: torch.Tensor | None = None,
+    temperature: float | None = None,
 ) -> torch.Tensor:
     """Loss of the first move from the base, whose log-probs over all nodes are `first_logp`
     (B, N+1), given the forced `starts` (B, R).
@@ -168,7 +181,13 @@ def first_step_loss(
     Without `greedy_length`: the expected advantage sum_a p(a) A_a, p renormalised over
     the starts (target "expected"). With the (B, R) lengths of greedy rollouts from each
     start (target "best_greedy"): the cross-entropy -log p(a*) of the start a* whose greedy
-    rollout is shortest, the very rollout the served greedy decoding would then make."""
+    rollout is shortest, the very rollout the served greedy decoding would then make; with a
+    `temperature` T too (target "soft_greedy"), the cross-entropy towards the soft target
+    q_a = softmax_a(-(G_a - min G) / (T mean G)) over the starts."""
+    if greedy_length is not None and temperature is not None:
+        spread = greedy_length - greedy_length.min(dim=1, keepdim=True).values
+        q = torch.softmax(-spread / (temperature * greedy_length.mean(dim=1, keepdim=True)), dim=1)
+        return -(q * first_logp.gather(1, starts)).sum(dim=1).mean()
     if greedy_length is not None:
         best = starts.gather(1, greedy_length.argmin(dim=1, keepdim=True))
         return -first_logp.gather(1, best).mean()
@@ -363,11 +382,13 @@ class Trainer:
             advantage = pomo_advantage(length, phase.setting("leader_coef", cfg))
             loss = (advantage * logp).mean()
             target = phase.setting("first_step_target", cfg)
-            greedy_length = None
-            if target == "best_greedy":
+            greedy_length = temperature = None
+            if target in ("best_greedy", "soft_greedy"):
                 with torch.no_grad():
                     greedy_length, *_ = self.rollout(coords, r, rollouts, first_nodes=starts, greedy=True)
-            first = first_step_loss(first_logp, starts, advantage, greedy_length)
+            if target == "soft_greedy":
+                temperature = phase.setting("first_step_temperature", cfg)
+            first = first_step_loss(first_logp, starts, advantage, greedy_length, temperature)
             loss = loss + phase.setting("first_step_coef", cfg) * first
         else:
             length, logp, _, _ = self.model(coords, r, 1)
@@ -508,6 +529,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--leader-coef", type=float, help="advantage factor of each instance's best rollout")
     parser.add_argument("--first-step-target", choices=FIRST_STEP_TARGETS)
     parser.add_argument("--first-step-coef", type=float)
+    parser.add_argument("--first-step-temperature", type=float, help="of soft_greedy, a fraction of the mean")
     parser.add_argument("--objective", choices=OBJECTIVES, help="rl, imitation of local search, or both")
     parser.add_argument("--imitation-batch", type=int, help="instances per step of the imitation term")
     parser.add_argument("--threads", type=int)
@@ -525,6 +547,7 @@ def main(argv: list[str] | None = None) -> int:
         "leader_coef",
         "first_step_target",
         "first_step_coef",
+        "first_step_temperature",
         "objective",
         "imitation_batch",
         "threads",

@@ -176,6 +176,45 @@ def test_first_step_loss_expected_advantage_or_cross_entropy_to_the_best_greedy_
     assert ce.item() == pytest.approx(-(np.log(0.4) + np.log(0.25)) / 2)
 
 
+def test_soft_greedy_first_step_loss_is_the_cross_entropy_to_a_softmax_of_greedy_lengths():
+    p = torch.tensor([[0.1, 0.2, 0.3, 0.4]])
+    starts = torch.tensor([[1, 2, 3]])
+    greedy = torch.tensor([[10.0, 10.0 + 0.2 * np.log(2), 12.0]])  # mean (32 + 0.2 ln 2) / 3
+    temperature = 0.1 / ((32.0 + 0.2 * np.log(2)) / 3)  # T * mean G = 0.1
+    # q = softmax(0, -2 ln 2, -20) = (0.8, 0.2, e^-20 / 1.25): the two near-ties share the target
+    q = np.array([1.0, 0.25, np.exp(-20.0)]) / (1.25 + np.exp(-20.0))
+    expected = -(q * np.log([0.2, 0.3, 0.4])).sum()
+    loss = first_step_loss(p.log(), starts, torch.zeros(1, 3), greedy, temperature)
+    assert loss.item() == pytest.approx(expected, rel=1e-5)
+    # colder: the target becomes the best start alone (the "best_greedy" loss)
+    cold = first_step_loss(p.log(), starts, torch.zeros(1, 3), greedy, 1e-4)
+    assert cold.item() == pytest.approx(-np.log(0.2), rel=1e-5)
+
+
+def test_a_soft_greedy_phase_passes_its_temperature_and_rejects_one_not_above_zero(tmp_path, monkeypatch):
+    import model_export.train as train_module
+
+    temperatures = []
+    monkeypatch.setattr(
+        train_module,
+        "first_step_loss",
+        lambda lp, st, adv, greedy=None, temperature=None: (
+            temperatures.append(temperature) or first_step_loss(lp, st, adv, greedy, temperature)
+        ),
+    )
+    cfg = tiny_config(tmp_path / "run")
+    cfg.phases = [Phase(6, 10, 10.0, first_step_target="soft_greedy", first_step_temperature=0.05)]
+    cfg.max_steps = 2
+    Trainer(cfg).run()
+    assert temperatures == [0.05, 0.05]
+    again = TrainConfig.from_dict(cfg.to_dict()).phases[0]
+    assert (again.first_step_target, again.first_step_temperature) == ("soft_greedy", 0.05)
+    with pytest.raises(ValueError, match="first_step_temperature"):
+        Phase(6, 10, 1.0, first_step_temperature=0.0)
+    with pytest.raises(ValueError, match="first_step_temperature"):
+        TrainConfig(first_step_temperature=-0.1)
+
+
 def test_a_best_greedy_phase_trains_the_first_step_on_an_extra_greedy_rollout(tmp_path, monkeypatch):
     import model_export.train as train_module
 
@@ -183,8 +222,8 @@ def test_a_best_greedy_phase_trains_the_first_step_on_an_extra_greedy_rollout(tm
     monkeypatch.setattr(
         train_module,
         "first_step_loss",
-        lambda lp, st, adv, greedy=None: (
-            calls.append(greedy is not None) or first_step_loss(lp, st, adv, greedy)
+        lambda lp, st, adv, greedy=None, temperature=None: (
+            calls.append(greedy is not None) or first_step_loss(lp, st, adv, greedy, temperature)
         ),
     )
     cfg = tiny_config(tmp_path / "run")
