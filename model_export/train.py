@@ -13,7 +13,10 @@ Two baselines:
   a sampled rollout ranks the starts little better than chance from n = 50 up (rank
   correlation 0.29 with the greedy ranking at n = 50 for 1.9), the greedy lengths are
   what the served greedy decoding flies, and the soft target does not single out one
-  start among near-ties as "best_greedy" does. With
+  start among near-ties as "best_greedy" does. "expected_greedy" keeps the expected
+  advantage of "expected" but takes it from the greedy lengths, (G_a - mean G) / mean G
+  (no Leader Reward): the exact expected length of the served greedy route over the
+  first-step distribution, the rest of the route held fixed. With
   `leader_coef` > 1 the best rollout of each instance (the leader) gets its advantage
   multiplied by that factor in both terms (Leader Reward, Wang et al. 2024): what is
   served is the best of several rollouts (multistart) or the most likely one (greedy),
@@ -51,7 +54,7 @@ from model_export.imitation import TripTeacher, local_search_trips
 from model_export.model import AttentionPolicy, PolicyConfig
 from model_export.rollout import PolicyRollout
 
-FIRST_STEP_TARGETS = ("expected", "best_greedy", "soft_greedy")
+FIRST_STEP_TARGETS = ("expected", "best_greedy", "soft_greedy", "expected_greedy")
 OBJECTIVES = ("rl", "imitation", "both")
 
 
@@ -383,12 +386,15 @@ class Trainer:
             loss = (advantage * logp).mean()
             target = phase.setting("first_step_target", cfg)
             greedy_length = temperature = None
-            if target in ("best_greedy", "soft_greedy"):
+            if target in ("best_greedy", "soft_greedy", "expected_greedy"):
                 with torch.no_grad():
                     greedy_length, *_ = self.rollout(coords, r, rollouts, first_nodes=starts, greedy=True)
             if target == "soft_greedy":
                 temperature = phase.setting("first_step_temperature", cfg)
-            first = first_step_loss(first_logp, starts, advantage, greedy_length, temperature)
+            if target == "expected_greedy":
+                first = first_step_loss(first_logp, starts, pomo_advantage(greedy_length))
+            else:
+                first = first_step_loss(first_logp, starts, advantage, greedy_length, temperature)
             loss = loss + phase.setting("first_step_coef", cfg) * first
         else:
             length, logp, _, _ = self.model(coords, r, 1)

@@ -215,6 +215,37 @@ def test_a_soft_greedy_phase_passes_its_temperature_and_rejects_one_not_above_ze
         TrainConfig(first_step_temperature=-0.1)
 
 
+def test_an_expected_greedy_phase_takes_the_first_step_advantage_from_greedy_lengths(tmp_path, monkeypatch):
+    import model_export.train as train_module
+
+    seen = []
+
+    def spy(lp, st, adv, greedy=None, temperature=None):
+        seen.append((adv, greedy))
+        return first_step_loss(lp, st, adv, greedy, temperature)
+
+    rollouts = []
+    real_forward = train_module.PolicyRollout.forward
+
+    def spy_forward(self, *args, greedy=False, **kwargs):
+        out = real_forward(self, *args, greedy=greedy, **kwargs)
+        if greedy and kwargs.get("first_nodes") is not None:
+            rollouts.append(out[0])
+        return out
+
+    monkeypatch.setattr(train_module, "first_step_loss", spy)
+    monkeypatch.setattr(train_module.PolicyRollout, "forward", spy_forward)
+    cfg = tiny_config(tmp_path / "run")
+    cfg.phases = [Phase(6, 10, 10.0, first_step_target="expected_greedy", leader_coef=8.0)]
+    cfg.max_steps = 1
+    Trainer(cfg).run()
+    ((advantage, greedy),) = seen
+    assert greedy is None  # the expected-advantage form, on ...
+    lengths = rollouts[0]  # ... the step's greedy rollouts' lengths (validation follows), no Leader Reward
+    mean = lengths.mean(dim=1, keepdim=True)
+    assert torch.allclose(advantage, (lengths - mean) / mean)
+
+
 def test_a_best_greedy_phase_trains_the_first_step_on_an_extra_greedy_rollout(tmp_path, monkeypatch):
     import model_export.train as train_module
 
