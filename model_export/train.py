@@ -11,7 +11,8 @@ Two baselines:
   "soft_greedy" the cross-entropy towards a soft target over the starts, softmax of
   -(G_a - min G) / (T mean G) for the greedy lengths G and `first_step_temperature` T:
   a sampled rollout ranks the starts little better than chance from n = 50 up (rank
-  correlation 0.29 with the greedy ranking at n = 50 for 1.9), the greedy lengths are
+  correlation with the greedy ranking 0.34 at n = 50 and 0.16 at n = 100 for 1.9,
+  `python -m model_export.first_step --sampled`), the greedy lengths are
   what the served greedy decoding flies, and the soft target does not single out one
   start among near-ties as "best_greedy" does. "expected_greedy" keeps the expected
   advantage of "expected" but takes it from the greedy lengths, (G_a - mean G) / mean G

@@ -374,6 +374,16 @@ def test_minutes_flag_scales_the_phases_and_keeps_their_settings(tmp_path, captu
     assert seen[0].phases == [Phase(6, 10, 2.0, lr=3e-5, leader_coef=4.0), Phase(8, 12, 6.0)]
 
 
+def test_rank_correlation_is_one_for_the_same_order_and_minus_one_for_the_reverse():
+    from model_export.first_step import rank_correlation
+
+    a = np.array([[1.0, 2.0, 3.0, 4.0], [4.0, 1.0, 3.0, 2.0]])
+    b = np.array([[10.0, 20.0, 30.0, 40.0], [1.0, 4.0, 2.0, 3.0]])  # row 2: exactly reversed ranks
+    assert rank_correlation(a, b) == pytest.approx([1.0, -1.0])
+    # ranks (0, 1, 2, 3) against (1, 0, 2, 3): 1 - 6 * 2 / (4 * 15) = 0.8
+    assert rank_correlation(a[:1], np.array([[2.0, 1.0, 3.0, 4.0]])) == pytest.approx([0.8])
+
+
 def test_first_step_rank_counts_strictly_shorter_starts():
     from model_export.first_step import start_ranks
 
