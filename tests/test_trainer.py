@@ -191,22 +191,27 @@ def test_soft_greedy_first_step_loss_is_the_cross_entropy_to_a_softmax_of_greedy
     assert cold.item() == pytest.approx(-np.log(0.2), rel=1e-5)
 
 
-def test_a_soft_greedy_phase_passes_its_temperature_and_rejects_one_not_above_zero(tmp_path, monkeypatch):
+def spy_on_first_step_loss(monkeypatch) -> list[dict]:
+    """Record the arguments of every first_step_loss call the trainer makes (then compute it)."""
     import model_export.train as train_module
 
-    temperatures = []
-    monkeypatch.setattr(
-        train_module,
-        "first_step_loss",
-        lambda lp, st, adv, greedy=None, temperature=None: (
-            temperatures.append(temperature) or first_step_loss(lp, st, adv, greedy, temperature)
-        ),
-    )
+    calls = []
+
+    def spy(lp, st, adv, greedy=None, temperature=None):
+        calls.append({"advantage": adv, "greedy": greedy, "temperature": temperature})
+        return first_step_loss(lp, st, adv, greedy, temperature)
+
+    monkeypatch.setattr(train_module, "first_step_loss", spy)
+    return calls
+
+
+def test_a_soft_greedy_phase_passes_its_temperature_and_rejects_one_not_above_zero(tmp_path, monkeypatch):
+    calls = spy_on_first_step_loss(monkeypatch)
     cfg = tiny_config(tmp_path / "run")
     cfg.phases = [Phase(6, 10, 10.0, first_step_target="soft_greedy", first_step_temperature=0.05)]
     cfg.max_steps = 2
     Trainer(cfg).run()
-    assert temperatures == [0.05, 0.05]
+    assert [c["temperature"] for c in calls] == [0.05, 0.05]
     again = TrainConfig.from_dict(cfg.to_dict()).phases[0]
     assert (again.first_step_target, again.first_step_temperature) == ("soft_greedy", 0.05)
     with pytest.raises(ValueError, match="first_step_temperature"):
@@ -218,12 +223,7 @@ def test_a_soft_greedy_phase_passes_its_temperature_and_rejects_one_not_above_ze
 def test_an_expected_greedy_phase_takes_the_first_step_advantage_from_greedy_lengths(tmp_path, monkeypatch):
     import model_export.train as train_module
 
-    seen = []
-
-    def spy(lp, st, adv, greedy=None, temperature=None):
-        seen.append((adv, greedy))
-        return first_step_loss(lp, st, adv, greedy, temperature)
-
+    calls = spy_on_first_step_loss(monkeypatch)
     rollouts = []
     real_forward = train_module.PolicyRollout.forward
 
@@ -233,37 +233,28 @@ def test_an_expected_greedy_phase_takes_the_first_step_advantage_from_greedy_len
             rollouts.append(out[0])
         return out
 
-    monkeypatch.setattr(train_module, "first_step_loss", spy)
     monkeypatch.setattr(train_module.PolicyRollout, "forward", spy_forward)
     cfg = tiny_config(tmp_path / "run")
     cfg.phases = [Phase(6, 10, 10.0, first_step_target="expected_greedy", leader_coef=8.0)]
     cfg.max_steps = 1
     Trainer(cfg).run()
-    ((advantage, greedy),) = seen
-    assert greedy is None  # the expected-advantage form, on ...
+    (call,) = calls
+    advantage = call["advantage"]
+    assert call["greedy"] is None  # the expected-advantage form, on ...
     lengths = rollouts[0]  # ... the step's greedy rollouts' lengths (validation follows), no Leader Reward
     mean = lengths.mean(dim=1, keepdim=True)
     assert torch.allclose(advantage, (lengths - mean) / mean)
 
 
 def test_a_best_greedy_phase_trains_the_first_step_on_an_extra_greedy_rollout(tmp_path, monkeypatch):
-    import model_export.train as train_module
-
-    calls = []
-    monkeypatch.setattr(
-        train_module,
-        "first_step_loss",
-        lambda lp, st, adv, greedy=None, temperature=None: (
-            calls.append(greedy is not None) or first_step_loss(lp, st, adv, greedy, temperature)
-        ),
-    )
+    calls = spy_on_first_step_loss(monkeypatch)
     cfg = tiny_config(tmp_path / "run")
     cfg.phases = [
         Phase(6, 10, 1e-9),
         Phase(6, 10, 10.0, first_step_target="best_greedy", first_step_coef=0.5),
     ]
     Trainer(cfg).run()
-    assert calls == [False, True, True, True]
+    assert [c["greedy"] is not None for c in calls] == [False, True, True, True]
     again = TrainConfig.from_dict(cfg.to_dict()).phases[1]
     assert (again.first_step_target, again.first_step_coef) == ("best_greedy", 0.5)
     assert again.setting("first_step_coef", cfg) == 0.5 and again.setting("lr", cfg) == cfg.lr
