@@ -78,8 +78,9 @@ def check_choices(settings) -> None:
 class Phase:
     """A stretch of the curriculum: sizes drawn uniformly from [n_min, n_max] for `minutes`
     of optimiser time; `lr`, `leader_coef`, `first_step_target`, `first_step_coef`,
-    `first_step_temperature` and `objective` override the config's for this phase (None: the config's). With `lr_end` the
-    learning rate follows a cosine from the phase's lr down to `lr_end` over its minutes."""
+    `first_step_temperature` and `objective` override the config's for this phase (None:
+    the config's). With `lr_end` the learning rate follows a cosine from the phase's lr
+    down to `lr_end` over its minutes."""
 
     n_min: int
     n_max: int
