@@ -387,16 +387,17 @@ class Trainer:
             advantage = pomo_advantage(length, phase.setting("leader_coef", cfg))
             loss = (advantage * logp).mean()
             target = phase.setting("first_step_target", cfg)
-            greedy_length = temperature = None
-            if target in ("best_greedy", "soft_greedy", "expected_greedy"):
+            if target == "expected":
+                first = first_step_loss(first_logp, starts, advantage)
+            else:  # the other targets learn from greedy rollouts from the same starts
                 with torch.no_grad():
                     greedy_length, *_ = self.rollout(coords, r, rollouts, first_nodes=starts, greedy=True)
-            if target == "soft_greedy":
-                temperature = phase.setting("first_step_temperature", cfg)
-            if target == "expected_greedy":
-                first = first_step_loss(first_logp, starts, pomo_advantage(greedy_length))
-            else:
-                first = first_step_loss(first_logp, starts, advantage, greedy_length, temperature)
+                if target == "expected_greedy":
+                    first = first_step_loss(first_logp, starts, pomo_advantage(greedy_length))
+                else:
+                    soft = target == "soft_greedy"
+                    temperature = phase.setting("first_step_temperature", cfg) if soft else None
+                    first = first_step_loss(first_logp, starts, advantage, greedy_length, temperature)
             loss = loss + phase.setting("first_step_coef", cfg) * first
         else:
             length, logp, _, _ = self.model(coords, r, 1)
