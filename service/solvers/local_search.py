@@ -408,7 +408,7 @@ def refine_with_pyvrp(
     from service.solvers.pyvrp_adapter import run_pyvrp
 
     seed_trips = order_trips(instance, trips)
-    search_deadline = deadline - pyvrp_overrun_s(instance.n_points)
+    search_deadline = pyvrp_stop(instance, deadline)
     if not pyvrp_worthwhile(instance, search_deadline):
         return seed_trips
     run = run_pyvrp(
@@ -433,6 +433,11 @@ def pyvrp_overrun_s(n_points: int) -> float:
     point and a share of the budget) absorbs it: the large suite keeps every budget with
     3.5 ms, and a reserve growing with n only cost PyVRP time (0.1-0.5 % longer missions)."""
     return min(0.001 + 2.5e-5 * n_points, 0.0035)
+
+
+def pyvrp_stop(instance: Instance, deadline: float) -> float:
+    """When PyVRP's search must stop for its route to be back by `deadline`."""
+    return deadline - pyvrp_overrun_s(instance.n_points)
 
 
 def pyvrp_setup_s(n_points: int) -> float:
@@ -494,7 +499,7 @@ def _local_search_deadline(instance: Instance, deadline: float, method: str) -> 
     n = instance.n_points
     if method != "auto" or n > PYVRP_FIRST_MAX_POINTS:
         return deadline
-    pyvrp_from = deadline - pyvrp_overrun_s(n)
+    pyvrp_from = pyvrp_stop(instance, deadline)
     if not pyvrp_worthwhile(instance, pyvrp_from):
         return deadline  # PyVRP will not run: our search has it all
     return pyvrp_from - 3.0 * pyvrp_setup_s(n)
@@ -508,7 +513,7 @@ def cold_start_pays(instance: Instance, deadline: float) -> bool:
     n = 100-200 with 1 s, the two halves give 0.4-0.7 % from the best known against 0.8-1.5 %
     for the warm start alone. PyVRP's construction (~0.2 ms per point) cannot be cut short.
     """
-    left_s = deadline - pyvrp_overrun_s(instance.n_points) - time.perf_counter()
+    left_s = pyvrp_stop(instance, deadline) - time.perf_counter()
     return left_s >= max(COLD_START_MIN_S, 8 * 2.5e-4 * instance.n_points) and not cancelled()
 
 
@@ -524,7 +529,7 @@ def _better_of_a_cold_start(
     from service.solvers.pyvrp_adapter import run_pyvrp
 
     now = time.perf_counter()
-    middle = now + (deadline - pyvrp_overrun_s(instance.n_points) - now) / 2.0
+    middle = now + (pyvrp_stop(instance, deadline) - now) / 2.0
     run = run_pyvrp(instance, middle, seed=seed, patience_s=patience_s, setup=setup)
     if run.trips is None:
         return trips
@@ -541,6 +546,7 @@ __all__ = [
     "local_search",
     "pyvrp_overrun_s",
     "pyvrp_setup_s",
+    "pyvrp_stop",
     "pyvrp_worthwhile",
     "refine",
     "refine_with_pyvrp",
