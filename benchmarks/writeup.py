@@ -4,8 +4,8 @@
 
 Generated parts: how to reproduce, the machine and versions (from the run's own
 results.md header), the comparison with the paper's published tables, every table,
-the plots. `benchmarks/notes.md` (hand-written: the headline and what it means) is
-placed after the introduction when present.
+the plots, and the headline table of mean gaps over both suites. `benchmarks/notes.md`
+(hand-written: what the headline means) is placed under that table when present.
 """
 
 from __future__ import annotations
@@ -91,6 +91,83 @@ def paper_comparison(raw: list[dict], preset: str = "paper") -> str:
     return "\n".join(lines) + "\n"
 
 
+# The headline rows: (label, method in suite `tables`, method in suite `large`).
+HEADLINE_ROWS = (
+    ("`auto` @ 10 ms", "auto@10ms", None),
+    ("PyVRP @ 10 ms", "pyvrp@10ms", None),
+    ("`auto` @ 50 ms (100 ms at n ≥ 500)", "auto@50ms", "auto@100ms"),
+    ("PyVRP @ 50 ms (100 ms at n ≥ 500)", "pyvrp@50ms", "pyvrp@100ms"),
+    ("OR-Tools @ 50 ms", "ortools@50ms", None),
+    ("`auto` @ 200 ms (300 ms at n ≥ 500)", "auto@200ms", "auto@300ms"),
+    ("PyVRP @ 200 ms (300 ms at n ≥ 500)", "pyvrp@200ms", "pyvrp@300ms"),
+    ("OR-Tools @ 200 ms", "ortools@200ms", None),
+    ("`auto` @ 1000 ms", "auto@1000ms", None),
+    ("PyVRP @ 1000 ms", "pyvrp@1000ms", None),
+    ("OR-Tools @ 1000 ms", "ortools@1000ms", None),
+    ("Clarke-Wright + our local search", "cw+ls", "cw+ls"),
+    ("policy alone, multistart", "multistart", None),
+    ("policy alone, greedy", "greedy", "greedy"),
+)
+
+
+def headline_table(results: Path, preset: str = "paper") -> str:
+    """Mean gap to the best known per size over suites `tables` and `large` (all sets), one row
+    per method, with the range of its mean wall time over the sizes; empty when neither ran."""
+    cells: dict[tuple[str, str, int], dict] = {}
+    sizes: set[int] = set()
+    for suite in ("tables", "large"):
+        path = results / suite / "summary.csv"
+        if not path.is_file():
+            continue
+        for r in read_csv(path):
+            if r["preset"] == preset and r["set_name"] == "all":
+                cells[(suite, r["method"], int(r["n"]))] = r
+                sizes.add(int(r["n"]))
+    if not sizes:
+        return ""
+    ns = sorted(sizes)
+    lines = [
+        f"| mean gap to best known (preset `{preset}`) | "
+        + " | ".join(f"n = {n}" for n in ns)
+        + " | mean wall time |",
+        "|---|" + "---:|" * len(ns) + "---:|",
+    ]
+    for label, in_tables, in_large in HEADLINE_ROWS:
+        row, walls = [], []
+        for n in ns:
+            r = cells.get(("tables", in_tables, n)) or (in_large and cells.get(("large", in_large, n)))
+            if not r:
+                row.append("")
+                continue
+            unsolved = int(r["instances"]) - int(r["solved"])
+            row.append(
+                f"{float(r['mean_gap_pct']):.2f} %"
+                + (f" [{r['solved']}/{r['instances']}]" if unsolved else "")
+            )
+            walls.append(float(r["mean_wall_ms"]))
+        if walls:
+            lines.append(f"| {label} | " + " | ".join(row) + f" | {wall_range_ms(walls)} |")
+    lines += [
+        "",
+        "Gap: to the best route any method of the same suite found for that instance (the 10 s "
+        "runs included, ‡); [k/N]: k of N instances solved. Wall time: the range of the "
+        "per-size means.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def wall_range_ms(walls: list[float]) -> str:
+    """'2.9-9.3 ms', '191-289 ms', '0.43-4.2 s': the span of a row's mean wall times."""
+
+    def short(value: float) -> str:
+        return f"{value:.2g}" if value < 10 else f"{value:.0f}"
+
+    low, high = min(walls), max(walls)
+    if high >= 2000:
+        return f"{short(low / 1000)}-{short(high / 1000)} s"
+    return f"{short(low)}-{short(high)} ms"
+
+
 def strip_title(text: str) -> tuple[str, str]:
     """(header bullet lines, tables) of a results.md."""
     lines = text.splitlines()
@@ -111,6 +188,9 @@ def build(results: Path, notes: Path | None) -> str:
         "assembles this file from `benchmarks/results/`).",
         "",
     ]
+    headline = [headline_table(results, preset) for preset in ("paper", "limited")]
+    if any(headline):
+        parts += ["## Headline", "", *[t for t in headline if t]]
     if notes is not None and notes.is_file():
         parts += [notes.read_text(encoding="utf-8").strip(), ""]
     parts += [
