@@ -60,6 +60,25 @@ def test_warm_up_calibrates_positive_costs(planner):
     assert costs.encoder_ms(8, 201) > costs.encoder_ms(1, 201)
 
 
+def test_warm_up_measures_how_long_a_plan_runs_past_its_deadline(planner):
+    costs = planner.costs
+    assert costs.finish_ms(200) >= costs.finish_ms(50) > 0.0
+    assert costs.finish_ms(200) < 50.0  # milliseconds, not seconds
+
+
+def test_the_deadline_reserves_the_calibrated_finish_where_it_is_more():
+    planner = RoutePlanner.__new__(RoutePlanner)  # only settings and costs are read
+    planner.settings = PlannerSettings()  # reserve 1 ms + 0.004 ms per point, 3 % of the budget
+    planner.costs = CostModel()
+    instance = uniform_instance(100, seed=3)
+    # static: 100 ms - (1 + 0.4) ms - 3 ms = 95.6 ms
+    assert planner._deadline(0.0, instance, 100.0) * 1000.0 == pytest.approx(95.6)
+    planner.costs.finish = (1.0, 0.02)  # 3 ms at n = 100, x safety 1.3 = 3.9 ms
+    assert planner._deadline(0.0, instance, 100.0) * 1000.0 == pytest.approx(100.0 - 3.9 - 3.0)
+    big = uniform_instance(400, seed=3)  # measured up to n = 200 only: 1.3 x 5 ms = 6.5 ms
+    assert planner._deadline(0.0, big, 100.0) * 1000.0 == pytest.approx(100.0 - 6.5 - 3.0)
+
+
 @pytest.mark.parametrize("budget_ms", [20.0, 80.0, 250.0])
 def test_auto_stays_near_its_budget(planner, budget_ms):
     """Loose on purpose (CI is busy): the planner plans to finish inside the budget."""
@@ -182,8 +201,10 @@ def test_auto_skips_a_model_whose_manifest_says_it_is_behind_clarke_wright(plann
     monkeypatch.setitem(
         planner.policy.manifest, "validation", {"greedy_gap_cw_pct": 3.0, "multistart_gap_cw_pct": -2.0}
     )
-    ahead = strict.plan(parsed_of(instance), None, 300.0)
-    assert ahead.decoding["stages"][0]["name"] == "greedy"
+    # 1 s: a multistart search fits whatever this machine's calibrated costs (at 300 ms it
+    # did not always on a 2 GHz core, and greedy alone at +3 % is behind: the other gate)
+    ahead = strict.plan(parsed_of(instance), None, 1000.0)
+    assert ahead.decoding["stages"][0]["name"] == "greedy", ahead.decoding["fallback_reason"]
 
 
 def test_auto_skips_greedy_alone_when_its_gap_is_behind_and_no_search_fits(planner, monkeypatch):

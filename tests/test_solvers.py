@@ -236,3 +236,27 @@ def test_pyvrp_patience_stops_a_converged_search_early():
     took_s = time.perf_counter() - began
     assert run.trips is not None and took_s < 5.0  # 20 points converge in a few ms, then 50 ms patience
     assert all(at + 0.05 <= took_s + 0.005 for at, _ in run.improvements)  # waited out the patience
+
+
+class _SlowPasses:
+    slowest_pass_s = 0.5
+
+
+def test_pyvrp_look_ahead_stops_when_the_slowest_pass_would_end_past_the_deadline():
+    from service.solvers.pyvrp_adapter import _Deadline
+
+    deadline = time.perf_counter() + 0.2  # 200 ms away, a pass has taken 500 ms
+    assert not _Deadline(deadline)(10)  # PyVRP's own rule: not yet
+    assert _Deadline(deadline, look_ahead=_SlowPasses())(10)
+
+
+def test_pyvrp_look_ahead_run_ends_by_its_deadline_at_200_points():
+    instance = uniform_instance(200, seed=5)
+    trips = clarke_wright_trips(instance)
+    start = time.perf_counter()
+    run = run_pyvrp(instance, start + 0.06, seed=0, initial_routes=trips, look_ahead=True, start=start)
+    assert (
+        run.trips is not None
+        and route_problems(instance, [0] + [p for t in run.trips for p in t + [0]]) == []
+    )
+    assert run.total_s < 0.06 + 0.005  # the conversion after the stop only

@@ -400,8 +400,9 @@ def refine_with_pyvrp(
 ) -> list[list[int]]:
     """Seed PyVRP with `trips`, run it until `deadline`; the better (mission time) of seed and result.
 
-    PyVRP's search stops `pyvrp_overrun_s` before the deadline (its last iteration runs
-    past it), or after `patience_s` without a better route (None: never). When too
+    PyVRP's search stops `pyvrp_overrun_s` before the deadline, or earlier when its
+    slowest pass so far would run past that (`run_pyvrp(look_ahead=True)`), or after
+    `patience_s` without a better route (None: never). When too
     little time is left to set PyVRP up, the seed comes back unchanged. `setup`
     (pyvrp_adapter.PyvrpSetup) reuses an earlier run's PyVRP data and local search.
     """
@@ -412,7 +413,13 @@ def refine_with_pyvrp(
     if not pyvrp_worthwhile(instance, search_deadline):
         return seed_trips
     run = run_pyvrp(
-        instance, search_deadline, seed=seed, initial_routes=seed_trips, patience_s=patience_s, setup=setup
+        instance,
+        search_deadline,
+        seed=seed,
+        initial_routes=seed_trips,
+        patience_s=patience_s,
+        setup=setup,
+        look_ahead=True,
     )
     if run.trips is None:
         return seed_trips
@@ -530,7 +537,7 @@ def _better_of_a_cold_start(
 
     now = time.perf_counter()
     middle = now + (pyvrp_stop(instance, deadline) - now) / 2.0
-    run = run_pyvrp(instance, middle, seed=seed, patience_s=patience_s, setup=setup)
+    run = run_pyvrp(instance, middle, seed=seed, patience_s=patience_s, setup=setup, look_ahead=True)
     if run.trips is None:
         return trips
     cold = order_trips(instance, run.trips)

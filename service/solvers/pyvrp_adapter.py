@@ -82,14 +82,23 @@ def trips_solution(data: ProblemData, trips) -> Solution:
 
 class _Deadline:
     """Stops at an absolute perf_counter() deadline, or `patience_s` after the best last
-    improved (None: no early stop); records when the best first became feasible."""
+    improved (None: no early stop); records when the best first became feasible.
+
+    With a `look_ahead` search (a `_DeadlineAwareSearch`) it also stops when the slowest
+    local-search pass seen so far would not end before the deadline: PyVRP checks its stop
+    only between iterations, and at n = 200 one pass takes 3-13 ms on a 2 GHz core."""
 
     def __init__(
-        self, deadline: float, stop_at_first_feasible: bool = False, patience_s: float | None = None
+        self,
+        deadline: float,
+        stop_at_first_feasible: bool = False,
+        patience_s: float | None = None,
+        look_ahead: _DeadlineAwareSearch | None = None,
     ):
         self.deadline = deadline
         self.stop_at_first_feasible = stop_at_first_feasible
         self.patience_s = patience_s
+        self.look_ahead = look_ahead
         self.first_feasible_at: float | None = None
         self.best_cost: int | None = None
         self.improved_at = time.perf_counter()
@@ -104,7 +113,8 @@ class _Deadline:
             self.best_cost, self.improved_at = best_cost, now
         elif self.patience_s is not None and now - self.improved_at >= self.patience_s:
             return True
-        return now >= self.deadline or cancelled()
+        next_pass_s = 0.0 if self.look_ahead is None else self.look_ahead.slowest_pass_s
+        return now + next_pass_s >= self.deadline or cancelled()
 
 
 class _BestTrace(IteratedLocalSearchCallbacks):
@@ -128,16 +138,19 @@ class _DeadlineAwareSearch:
         self.ls = ls
         self.deadline = deadline
         self.exhaustive_s = 2e-4 * n_points  # raised to the slowest pass seen
+        self.slowest_pass_s = 0.0  # the slowest normal pass so far
 
     def __call__(self, solution: Solution, cost_evaluator, exhaustive: bool = False) -> Solution:
+        began = time.perf_counter()
         if exhaustive:
-            began = time.perf_counter()
             if self.deadline - began < self.exhaustive_s:
                 return solution
             found = self.ls(solution, cost_evaluator, exhaustive=True)
             self.exhaustive_s = max(self.exhaustive_s, time.perf_counter() - began)
             return found
-        return self.ls(solution, cost_evaluator, exhaustive=False)
+        found = self.ls(solution, cost_evaluator, exhaustive=False)
+        self.slowest_pass_s = max(self.slowest_pass_s, time.perf_counter() - began)
+        return found
 
 
 def granular_neighbours(instance: Instance, k: int = NUM_NEIGHBOURS) -> dict[Activity, list[Activity]]:
@@ -194,6 +207,7 @@ def run_pyvrp(
     num_neighbours: int = NUM_NEIGHBOURS,
     patience_s: float | None = None,
     setup: PyvrpSetup | None = None,
+    look_ahead: bool = False,
 ) -> PyvrpRun:
     """Run PyVRP's iterated local search until `deadline` (a time.perf_counter() value).
 
@@ -202,7 +216,9 @@ def run_pyvrp(
     which cannot be interrupted. `patience_s` stops the search that long after the best
     last improved. `setup` (from `pyvrp_setup`) reuses an earlier run's data and local
     search instead of building them (`seed` and `num_neighbours` are then the setup's).
-    All reported times are from `start` (default now).
+    `look_ahead` also stops when the slowest pass seen would end after the deadline (the
+    planner's refinement; the PyVRP baseline runs as PyVRP does, to the deadline). All
+    reported times are from `start` (default now).
     """
     start = time.perf_counter() if start is None else start
     trips = _as_trips(initial_routes)
@@ -214,10 +230,10 @@ def run_pyvrp(
         initial = trips_solution(data, trips)
     else:
         initial = ls(Solution.make_random(data, rng), pm.max_cost_evaluator(), exhaustive=True)
-    stop = _Deadline(deadline, stop_at_first_feasible, patience_s)
+    search = _DeadlineAwareSearch(ls, deadline, instance.n_points)
+    stop = _Deadline(deadline, stop_at_first_feasible, patience_s, search if look_ahead else None)
     callbacks = _BestTrace(start)
     ils_params = IteratedLocalSearchParams(callbacks=callbacks)
-    search = _DeadlineAwareSearch(ls, deadline, instance.n_points)
     result = IteratedLocalSearch(data, pm, search, initial, ils_params).run(stop, collect_stats=False)
     best = result.best
     found = solution_trips(best) if best.num_clients() == instance.n_points else None
