@@ -60,23 +60,16 @@ def test_warm_up_calibrates_positive_costs(planner):
     assert costs.encoder_ms(8, 201) > costs.encoder_ms(1, 201)
 
 
-def test_warm_up_measures_how_long_a_plan_runs_past_its_deadline(planner):
-    costs = planner.costs
-    assert costs.finish_ms(200) >= costs.finish_ms(50) > 0.0
-    assert costs.finish_ms(200) < 50.0  # milliseconds, not seconds
-
-
-def test_the_deadline_reserves_the_calibrated_finish_where_it_is_more():
+def test_the_deadline_reserve_grows_with_size_and_budget():
     planner = RoutePlanner.__new__(RoutePlanner)  # only settings and costs are read
-    planner.settings = PlannerSettings()  # reserve 1 ms + 0.004 ms per point, 3 % of the budget
+    planner.settings = PlannerSettings()  # reserve 1.5 ms + 0.008 ms per point, 3 % of the budget
     planner.costs = CostModel()
     instance = uniform_instance(100, seed=3)
-    # static: 100 ms - (1 + 0.4) ms - 3 ms = 95.6 ms
-    assert planner._deadline(0.0, instance, 100.0) * 1000.0 == pytest.approx(95.6)
-    planner.costs.finish = (1.0, 0.02)  # 3 ms at n = 100, x safety 1.3 = 3.9 ms
-    assert planner._deadline(0.0, instance, 100.0) * 1000.0 == pytest.approx(100.0 - 3.9 - 3.0)
-    big = uniform_instance(400, seed=3)  # measured up to n = 200 only: 1.3 x 5 ms = 6.5 ms
-    assert planner._deadline(0.0, big, 100.0) * 1000.0 == pytest.approx(100.0 - 6.5 - 3.0)
+    # 100 ms - (1.5 + 0.8) ms - 3 ms = 94.7 ms
+    assert planner._deadline(0.0, instance, 100.0) * 1000.0 == pytest.approx(94.7)
+    big = uniform_instance(1000, seed=3)  # (1.5 + 8) ms + 30 ms
+    assert planner._deadline(0.0, big, 1000.0) * 1000.0 == pytest.approx(1000.0 - 9.5 - 30.0)
+    assert planner._deadline(0.0, instance, 1.0) == 0.0  # never before the start
 
 
 @pytest.mark.parametrize("budget_ms", [20.0, 80.0, 250.0])

@@ -24,9 +24,7 @@
   are decoded in one batched pass (`RoutingBatch.sectors`) and refined across borders.
 
 `warm_up` runs a few requests and measures this process's costs (encoder time against
-nodes, decoder-step time against rollouts x nodes, and how long a plan runs past its
-deadline: the last search step, ordering, checking, the result): the `CostModel` that
-`auto` plans with and that sets the deadline.
+nodes, decoder-step time against rollouts x nodes): the `CostModel` that `auto` plans with.
 """
 
 from __future__ import annotations
@@ -44,7 +42,6 @@ from service import __version__
 from service.api.convert import ParsedRequest
 from service.api.schemas import RouteRequest
 from service.cancellation import cancelled
-from service.core.charging import ChargerParams
 from service.core.evaluate import route_problems
 from service.core.features import normalised_trip_range
 from service.core.instance import Instance
@@ -65,7 +62,6 @@ from service.inference.onnx_policy import ModelLoadError, OnnxPolicy
 from service.inference.problems import RoutingBatch
 from service.solvers.clarke_wright import clarke_wright_trips
 
-FINISH_MAX_POINTS = 200  # the largest size whose finish the warm-up measures
 CLASSICAL_MODEL = {"name": "classical-clarke-wright", "version": __version__, "sha256": None}
 
 __all__ = ["CostModel", "ModelLoadError", "PlanResult", "PlannerSettings", "RoutePlanner"]
@@ -94,17 +90,10 @@ class CostModel:
     beam_factor: float = 1.6  # beam steps also re-index the state (measured; auto picks multistart/sampling)
     steps_per_point: float = 1.25  # greedy rollout length / n for this model (measured)
     clarke_wright: tuple[float, float] = (0.2, 0.03)  # ms = c0 + c1 * n
-    # how long a plan runs past its deadline, ms = f0 + f1 * n (measured by `warm_up`; the
-    # settings' reserve until then): on a 2 GHz Xeon core up to 2.4 / 3.2 ms at n = 100 / 200
-    # against the 1.4 / 1.8 ms reserve set on a faster EPYC one
-    finish: tuple[float, float] = (0.0, 0.0)
     calibrated: bool = False
 
     def cw_ms(self, n_points: int) -> float:
         return self.clarke_wright[0] + self.clarke_wright[1] * n_points
-
-    def finish_ms(self, n_points: int) -> float:
-        return self.finish[0] + self.finish[1] * n_points
 
     def encoder_ms(self, rows: int, nodes: int) -> float:
         e0, e1, e2 = self.encoder
@@ -124,8 +113,12 @@ class PlannerSettings:
     """How `auto` spends a budget; validated on creation."""
 
     safety: float = 1.3  # predictions are multiplied by this before they are trusted
-    reserve_ms: float = 1.0  # ordering, checking and building the result (at least;
-    reserve_ms_per_point: float = 0.004  # the calibrated finish x safety where that is more)
+    # how long a plan runs past its deadline (the search's last step, ordering, checking,
+    # the result): set on a 2 GHz Xeon core, where it ran up to
+    # 1.7 / 2.4 / 3.2 ms late at n = 20 / 100 / 200 (1 ms + 0.004 ms per point until session
+    # 15, set on a faster EPYC core, kept only 8 % of 10 ms runs at n = 100 on the Xeon)
+    reserve_ms: float = 1.5
+    reserve_ms_per_point: float = 0.008
     reserve_share: float = 0.03  # of the budget: scheduling jitter and the last iteration's overrun
     search_share: float = 0.5  # of the time left after greedy, when refinement follows
     max_samples: int = 1280
@@ -234,7 +227,6 @@ class RoutePlanner:
         instance = Instance.build([0.0, 0.0], rng.uniform(-5000.0, 5000.0, (30, 2)))
         parsed = ParsedRequest(instance, [None] * instance.n_points, False, None)
         self.plan(parsed, None, 30.0)
-        self.costs.finish = self._measure_finish(rng)
         # what is loaded now lives as long as the process: out of the collector's reach, a
         # full collection no longer walks it (measured: a 15-22 ms pause inside a 10 ms request)
         gc.collect()
@@ -268,34 +260,10 @@ class RoutePlanner:
         size = min(self.settings.sector_points, int(trained["n_max"]))
         return RoutingBatch.sectors(instance, size, range_norm_max=trained["range_norm_max"])
 
-    def _measure_finish(self, rng: np.random.Generator) -> tuple[float, float]:
-        """How long Clarke-Wright + refine runs past its deadline on this process, as f0 + f1 * n
-        (ms): the second most of five plans at n = 50 and 200 each, under a charge-power cap
-        (the slower hover arithmetic), with budgets that Clarke-Wright (which cannot stop
-        early) fits but that stop the search before it converges. `_deadline` uses it up
-        to n = 200 (above, the settings' per-point reserve and the budget share cover it)."""
-        self.costs.finish = (0.0, 0.0)
-        charger = ChargerParams(max_charge_power_w=87.6)
-        sizes, late_ms = (50, FINISH_MAX_POINTS), []
-        for n in sizes:
-            instance = Instance.build([0.0, 0.0], rng.uniform(-5000.0, 5000.0, (n, 2)), charger=charger)
-            parsed = ParsedRequest(instance, [None] * n, False, None)
-            budget_ms = 1.5 * self.costs.cw_ms(n) + 4.0
-            runs = []
-            for _ in range(5):
-                start = time.perf_counter()
-                planned_ms = (self._deadline(start, instance, budget_ms) - start) * 1000.0
-                result = self.plan_classical(parsed, budget_ms)
-                runs.append(result.decoding["compute_ms"] - planned_ms)
-            late_ms.append(sorted(runs)[-2])
-        slope = max(0.0, (late_ms[1] - late_ms[0]) / (sizes[1] - sizes[0]))
-        return (max(0.0, late_ms[0] - slope * sizes[0]), slope)
-
     def _deadline(self, start: float, instance: Instance, budget_ms: float) -> float:
         settings = self.settings
         n = instance.n_points
-        measured_ms = settings.safety * self.costs.finish_ms(min(n, FINISH_MAX_POINTS))
-        reserve_ms = max(settings.reserve_ms + settings.reserve_ms_per_point * n, measured_ms)
+        reserve_ms = settings.reserve_ms + settings.reserve_ms_per_point * n
         reserve_ms += settings.reserve_share * budget_ms
         return start + max(0.0, budget_ms - reserve_ms) / 1000.0
 

@@ -87,6 +87,7 @@ class _Search:
         self.grow_limit = self.limit - RANGE_GUARD_M
         n = instance.n_points
         self.n = n
+        self.deadline = math.inf  # set by run()
         self.trips = [list(map(int, t)) for t in trips if len(t)]
         self.tid = [0] * (n + 1)
         self.pos = [0] * (n + 1)
@@ -151,6 +152,7 @@ class _Search:
         again (lengths elsewhere may have changed), until a sweep changes nothing."""
         stats = self.stats
         clock = time.perf_counter
+        self.deadline = deadline
         queued = bytearray(self.n + 1)
         while True:
             order = list(range(1, self.n + 1))
@@ -183,7 +185,11 @@ class _Search:
         if not moves:
             return None
         moves.sort(key=lambda m: m[0])
-        for move in moves:
+        for tried, move in enumerate(moves):
+            # under a charge-power cap a move can be undone for mission time, and trying a
+            # node's dozens of moves took up to 3 ms at n = 100: the deadline is checked here too
+            if tried and time.perf_counter() >= self.deadline:
+                return None
             touched = self._apply(move)
             if touched is not None:
                 return touched
