@@ -1,5 +1,5 @@
 #!/bin/sh
-# The full benchmark run behind BENCHMARKS.md (about 23 minutes on 2 cores; run it on an idle machine).
+# The full benchmark run behind BENCHMARKS.md (23 minutes on a 2-core EPYC, 33 on a 2 GHz Xeon; run it on an idle machine).
 set -e
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
