@@ -116,7 +116,8 @@ class PlannerSettings:
     # how long a plan runs past its deadline (the search's last step, ordering, checking,
     # the result): set on a 2 GHz Xeon core, where it ran up to
     # 1.7 / 2.4 / 3.2 ms late at n = 20 / 100 / 200 (1 ms + 0.004 ms per point until session
-    # 15, set on a faster EPYC core, kept only 8 % of 10 ms runs at n = 100 on the Xeon)
+    # 15, enough on the AMD EPYC of the 2026-12-13 full run, kept only 8 % of 10 ms runs
+    # at n = 100 on the Xeon)
     reserve_ms: float = 1.5
     reserve_ms_per_point: float = 0.008
     reserve_share: float = 0.03  # of the budget: scheduling jitter and the last iteration's overrun
