@@ -11,7 +11,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from service.core import ChargerParams, Instance, UavParams, route_problems
 from service.core.evaluate import evaluate_route
-from service.core.trips import route_to_trips, trip_distances_m
+from service.core.trips import route_to_trips, trip_distances_m, trips_to_route
 from service.solvers import get_solver
 from service.solvers.clarke_wright import clarke_wright_trips, solve_clarke_wright
 from service.solvers.errors import SolverTimeout
@@ -255,8 +255,6 @@ def test_pyvrp_look_ahead_run_ends_by_its_deadline_at_200_points():
     trips = clarke_wright_trips(instance)
     start = time.perf_counter()
     run = run_pyvrp(instance, start + 0.06, seed=0, initial_routes=trips, look_ahead=True, start=start)
-    assert (
-        run.trips is not None
-        and route_problems(instance, [0] + [p for t in run.trips for p in t + [0]]) == []
-    )
+    assert run.trips is not None
+    assert_valid(instance, trips_to_route(run.trips))
     assert run.total_s < 0.06 + 0.005  # the conversion after the stop only

@@ -263,8 +263,7 @@ class RoutePlanner:
 
     def _deadline(self, start: float, instance: Instance, budget_ms: float) -> float:
         settings = self.settings
-        n = instance.n_points
-        reserve_ms = settings.reserve_ms + settings.reserve_ms_per_point * n
+        reserve_ms = settings.reserve_ms + settings.reserve_ms_per_point * instance.n_points
         reserve_ms += settings.reserve_share * budget_ms
         return start + max(0.0, budget_ms - reserve_ms) / 1000.0
 
