@@ -36,6 +36,7 @@ sys.path.insert(0, str(REPO / "tests"))
 
 from conftest import LIMITED_CHARGER, uniform_instance  # noqa: E402
 
+from benchmarks.methods import unshared  # noqa: E402
 from service.api.convert import ParsedRequest  # noqa: E402
 from service.api.schemas import RouteRequest  # noqa: E402
 from service.core.evaluate import mission_time_s  # noqa: E402
@@ -92,9 +93,10 @@ def classical(name: str, instance: Instance, budget_ms: float, seed: int = 0):
         from service.solvers.pyvrp_adapter import solve_pyvrp as solve
     else:
         from service.solvers.ortools_adapter import solve_ortools as solve
+    fresh = unshared(instance)
     start = time.perf_counter()
     try:
-        route = solve(instance, time_limit_ms=budget_ms, seed=seed)
+        route = solve(fresh, time_limit_ms=budget_ms, seed=seed)
     except SolverTimeout:
         return None, (time.perf_counter() - start) * 1000.0
     return mission_time_s(instance, route), (time.perf_counter() - start) * 1000.0

@@ -5,19 +5,29 @@ the service uses (fixed strategies with the paper's widths and no refinement, `a
 at an explicit budget); the clock covers everything inside the planner (encoding,
 decoding, refinement, ordering). Classical methods are called straight: Clarke-Wright,
 Clarke-Wright then our local search to a local optimum, and the OR-Tools and PyVRP
-adapters at a time limit that includes building their model. A solver that finds no
+adapters at a time limit that includes building their model. Every timed call gets its
+own copy of the instance (`unshared`), so no method finds work an earlier one cached
+on it (distances, neighbour lists), as in the service, where each request builds its
+own. A solver that finds no
 feasible route in time (`SolverTimeout`) counts as unsolved; anything else it raises
 stops the benchmark.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from benchmarks.instances import BenchInstance
+
+
+def unshared(instance):
+    """A copy of `instance` with nothing computed on it yet (cached properties, neighbour lists)."""
+    return dataclasses.replace(instance)
+
 
 POLICY_FAMILIES = ("greedy", "sample", "beam", "multistart", "auto")
 CLASSICAL_FAMILIES = ("cw", "cw+ls", "ortools", "pyvrp")
@@ -164,6 +174,7 @@ class Runner:
         request = RouteRequest.model_validate(self.request_payload(bench, method))
         parsed = self._parsed_request(bench, request)
         budget_ms = request.latency_budget_ms
+        parsed = dataclasses.replace(parsed, instance=unshared(parsed.instance))
         start = time.perf_counter()
         result = planner.plan(parsed, request, budget_ms)
         wall_s = time.perf_counter() - start
@@ -179,7 +190,7 @@ class Runner:
     def _run_classical(self, method: Method, bench: BenchInstance) -> Outcome:
         from service.solvers.errors import SolverTimeout
 
-        instance = bench.instance
+        instance = unshared(bench.instance)
         start = time.perf_counter()
         try:
             if method.family == "cw":

@@ -29,6 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks.methods import unshared  # noqa: E402
 from service.core.instance import Instance  # noqa: E402
 from service.core.trips import order_trips, route_to_trips, trip_distances_m, trips_mission_time_s  # noqa: E402
 from service.solvers.clarke_wright import clarke_wright_trips  # noqa: E402
@@ -54,10 +55,13 @@ def mission_s(instance: Instance, trips) -> float:
     return trips_mission_time_s(instance, order_trips(instance, trips))
 
 
-def timed(fn):
+def timed(solver, instance: Instance, *args, **kwargs):
+    """solver(copy of instance, *args, **kwargs) and its wall seconds; the copy has nothing
+    cached from an earlier solver (`benchmarks.methods.unshared`)."""
+    fresh = unshared(instance)
     start = time.perf_counter()
     try:
-        out = fn()
+        out = solver(fresh, *args, **kwargs)
     except SolverTimeout:
         out = None
     return out, time.perf_counter() - start
@@ -66,17 +70,15 @@ def timed(fn):
 def solver_rows(instance: Instance, seed: int) -> dict[str, tuple[list[list[int]] | None, float]]:
     """method -> (trips, or None when unsolved; wall seconds)."""
     rows: dict[str, tuple[list[list[int]] | None, float]] = {}
-    cw, secs = timed(lambda: clarke_wright_trips(instance))
+    cw, secs = timed(clarke_wright_trips, instance)
     rows["Clarke-Wright"] = (cw, secs)
-    rows["LS (from CW)"] = timed(lambda: local_search(instance, cw))
-    route, first_s = pyvrp_first_answer(instance, seed=seed)
+    rows["LS (from CW)"] = timed(local_search, instance, cw)
+    route, first_s = pyvrp_first_answer(unshared(instance), seed=seed)
     rows["PyVRP first"] = (route_to_trips(route), first_s)
     for limit_ms in PYVRP_LIMITS_MS:
-        route, secs = timed(
-            lambda limit_ms=limit_ms: solve_pyvrp(instance, time_limit_ms=limit_ms, seed=seed)
-        )
+        route, secs = timed(solve_pyvrp, instance, time_limit_ms=limit_ms, seed=seed)
         rows[f"PyVRP {limit_ms} ms"] = (None if route is None else route_to_trips(route), secs)
-    route, secs = timed(lambda: solve_ortools(instance, time_limit_ms=ORTOOLS_LIMIT_MS, seed=seed))
+    route, secs = timed(solve_ortools, instance, time_limit_ms=ORTOOLS_LIMIT_MS, seed=seed)
     rows[f"OR-Tools {ORTOOLS_LIMIT_MS} ms"] = (None if route is None else route_to_trips(route), secs)
     return rows
 
@@ -144,8 +146,9 @@ def refine_table(sizes, seeds: int, charger) -> None:
             for method in ("numpy", "pyvrp", "auto"):
                 dists, secs = [], []
                 for inst, trips in zip(instances, starts):
+                    fresh = unshared(inst)
                     start = time.perf_counter()
-                    out = refine(inst, trips, start + budget_ms / 1e3, method=method)
+                    out = refine(fresh, trips, start + budget_ms / 1e3, method=method)
                     secs.append(time.perf_counter() - start)
                     dists.append(mission_s(inst, out))
                 best[method] = np.mean([d / r for d, r in zip(dists, cw)])

@@ -162,7 +162,7 @@ def test_policy_methods_call_the_planner_with_the_paper_widths(monkeypatch):
     from service.api.fallback import PlanResult
     from service.solvers.clarke_wright import solve_clarke_wright
 
-    calls = []
+    calls, seen = [], []
 
     class FakePlanner:
         model_info = {"name": "fake", "version": "test", "sha256": None}
@@ -176,6 +176,7 @@ def test_policy_methods_call_the_planner_with_the_paper_widths(monkeypatch):
 
         def plan(self, parsed, request, budget_ms):
             calls.append((request.decoding, request.samples, request.beam_width, request.refine, budget_ms))
+            seen.append(parsed.instance)
             route = solve_clarke_wright(parsed.instance)
             return PlanResult(route, {"strategy": request.decoding, "fallback": False}, self.model_info)
 
@@ -194,6 +195,23 @@ def test_policy_methods_call_the_planner_with_the_paper_widths(monkeypatch):
         ("auto", None, None, None, 10.0),
         ("auto", None, None, None, 200.0),
     ]
+    # every timed call plans on its own copy of the instance: nothing cached crosses methods
+    assert len({id(instance) for instance in seen}) == len(seen) == 6
+    assert all(np.array_equal(i.coords_m, seen[0].coords_m) for i in seen)
+
+
+def test_unshared_copies_an_instance_without_what_was_cached_on_it():
+    from benchmarks.methods import unshared
+    from service.solvers.neighbours import point_neighbours
+
+    instance = make_instance("clustered", 30, 0).instance
+    near = point_neighbours(instance, 5)
+    instance.distance_matrix_m  # noqa: B018 (cached on first use)
+    copy = unshared(instance)
+    assert copy is not instance and copy.charger == instance.charger
+    assert np.array_equal(copy.coords_m, instance.coords_m)
+    assert "distance_matrix_m" not in vars(copy) and "distance_matrix_m" in vars(instance)
+    assert not np.shares_memory(point_neighbours(copy, 5), near)
 
 
 def test_against_reference_joins_on_instances_and_gives_both_gaps(tmp_path, capsys):

@@ -16,7 +16,7 @@ from service.solvers import get_solver
 from service.solvers.clarke_wright import clarke_wright_trips, solve_clarke_wright
 from service.solvers.errors import SolverTimeout
 from service.solvers.integer_metric import leg_matrix, range_units
-from service.solvers.neighbours import nearest_neighbours
+from service.solvers.neighbours import SHARED_K, nearest_neighbours, point_neighbours
 from service.solvers.ortools_adapter import solve_ortools
 from service.solvers.pyvrp_adapter import pyvrp_first_answer, run_pyvrp, solve_pyvrp
 from tests.conftest import LIMITED_CHARGER, uniform_instance
@@ -158,6 +158,30 @@ def test_nearest_neighbours_match_brute_force(points, k):
 def test_nearest_neighbours_small_inputs():
     assert nearest_neighbours(np.zeros((1, 2)), 5).shape == (1, 0)
     assert_array_equal(nearest_neighbours(np.array([[0.0, 0], [1, 0], [5, 0]]), 5), [[1, 2], [0, 2], [1, 0]])
+
+
+def test_point_neighbours_are_computed_once_per_instance_and_sliced():
+    instance = uniform_instance(400, seed=3)
+    ten = point_neighbours(instance, 10)
+    forty = point_neighbours(instance, 40)
+    assert ten.shape == (400, 10) and forty.shape == (400, 40)
+    assert np.shares_memory(ten, forty)  # one computation, SHARED_K wide
+    # the same distances as a direct computation (the lists are nearest first)
+    points = instance.coords_m[1:]
+    for k, got in ((10, ten), (40, forty)):
+        direct = nearest_neighbours(points, k)
+        d_got = np.hypot(*(points[got] - points[:, None, :]).transpose(2, 0, 1))
+        d_direct = np.hypot(*(points[direct] - points[:, None, :]).transpose(2, 0, 1))
+        assert_allclose(d_got, d_direct)
+    wider = point_neighbours(instance, SHARED_K + 10)  # wider than the shared lists: computed again
+    assert wider.shape == (400, SHARED_K + 10)
+    assert_array_equal(point_neighbours(instance, 10), wider[:, :10])
+    assert not point_neighbours(instance, 10).flags.writeable
+    other = uniform_instance(400, seed=4)  # another instance never sees these lists
+    assert not np.shares_memory(point_neighbours(other, 10), ten)
+    small = uniform_instance(5, seed=0)
+    assert point_neighbours(small, 10).shape == (5, 4)
+    assert np.shares_memory(point_neighbours(small, 10), point_neighbours(small, 3))
 
 
 def test_clarke_wright_at_1000_points_is_fast_and_unchanged():

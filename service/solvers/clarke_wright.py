@@ -13,17 +13,17 @@ import numpy as np
 
 from service.core.instance import Instance
 from service.core.trips import order_trips, trips_to_route
-from service.solvers.neighbours import nearest_neighbours
+from service.solvers.neighbours import point_neighbours
 
 
-def _candidate_pairs(coords: np.ndarray, neighbours: int, all_pairs_up_to: int):
+def _candidate_pairs(instance: Instance, neighbours: int, all_pairs_up_to: int):
     """Candidate pairs (i < j, 1-based): all pairs for small n, else k-nearest-neighbour pairs."""
-    n = len(coords) - 1
+    n = instance.n_points
     if n <= all_pairs_up_to:
         i, j = np.triu_indices(n, k=1)
     else:
         k = min(neighbours, n - 1)
-        nearest = nearest_neighbours(coords[1:], k)
+        nearest = point_neighbours(instance, k)
         i = np.repeat(np.arange(n), k)
         j = nearest.ravel()
         lo, hi = np.minimum(i, j), np.maximum(i, j)
@@ -41,7 +41,7 @@ def clarke_wright_trips(
     n = instance.n_points
     d0 = instance.depot_distance_m
     limit_m = instance.max_trip_distance_m
-    i_idx, j_idx = _candidate_pairs(coords, neighbours, all_pairs_up_to)
+    i_idx, j_idx = _candidate_pairs(instance, neighbours, all_pairs_up_to)
     dij = np.hypot(coords[i_idx, 0] - coords[j_idx, 0], coords[i_idx, 1] - coords[j_idx, 1])
     savings = d0[i_idx] + d0[j_idx] - dij
     # a trip through the edge i-j is at least d0[i] + dij + d0[j] long: never mergeable beyond R

@@ -34,7 +34,7 @@ import numpy as np
 from service.cancellation import cancelled
 from service.core.instance import Instance
 from service.core.trips import order_trips, trip_distances_m, trips_mission_time_s
-from service.solvers.neighbours import nearest_neighbours
+from service.solvers.neighbours import point_neighbours
 
 NUM_NEIGHBOURS = 10
 RANGE_GUARD_M = 1e-6
@@ -99,7 +99,7 @@ class _Search:
             self.cum.append([])
             self.tlen.append(0.0)
             self._refresh(t)
-        nearest = nearest_neighbours(coords[1:], k) + 1
+        nearest = point_neighbours(instance, k) + 1
         self.near = [[]] + nearest.tolist()
         gap = coords[nearest] - coords[1:, None, :]
         self.near_m = [[]] + np.hypot(gap[..., 0], gap[..., 1]).tolist()

@@ -5,15 +5,43 @@ takes the points of its own and the 8 surrounding cells as candidates (one padde
 array, one vectorised partition). Where the k-th candidate is not provably closer
 than everything outside that 3 x 3 block, the point's row is recomputed against all
 points, so the answer is exact. Small or very clustered inputs use the dense matrix.
+
+`point_neighbours` keeps one instance's lists, so that the solvers of one plan
+(Clarke-Wright, our local search, PyVRP's granular neighbourhood) compute them once:
+at n = 1000 one computation is 10-20 ms on a 2 GHz core, twice that when clustered.
 """
 
 from __future__ import annotations
 
 import math
+import threading
+import weakref
 
 import numpy as np
 
 DENSE_UP_TO = 300
+SHARED_K = 50  # the widest list a solver here asks for (PyVRP's granular neighbourhood)
+
+_shared: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_shared_lock = threading.Lock()
+
+
+def point_neighbours(instance, k: int) -> np.ndarray:
+    """Each task point's k nearest other task points of `instance` (rows and values 0-based
+    over the task points, nearest first), as `nearest_neighbours(instance.coords_m[1:], k)`.
+
+    Computed once per instance object, SHARED_K wide (or k, when wider), and sliced; the
+    instance is immutable, so the lists stay valid for as long as it lives.
+    """
+    with _shared_lock:
+        near = _shared.get(instance)
+    points = instance.coords_m[1:]
+    if near is None or (near.shape[1] < k and near.shape[1] < len(points) - 1):
+        near = nearest_neighbours(points, max(k, SHARED_K))
+        near.flags.writeable = False
+        with _shared_lock:
+            _shared[instance] = near
+    return near[:, :k]
 
 
 def nearest_neighbours(points_xy: np.ndarray, k: int) -> np.ndarray:

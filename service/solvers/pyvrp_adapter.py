@@ -47,7 +47,7 @@ from service.core.trips import (
 )
 from service.solvers.errors import SolverTimeout
 from service.solvers.integer_metric import leg_matrix, range_units
-from service.solvers.neighbours import nearest_neighbours
+from service.solvers.neighbours import point_neighbours
 
 DEFAULT_TIME_LIMIT_MS = 1000.0
 NUM_NEIGHBOURS = 50  # PyVRP's default granular neighbourhood
@@ -157,7 +157,7 @@ def granular_neighbours(instance: Instance, k: int = NUM_NEIGHBOURS) -> dict[Act
     """Each client's k nearest clients, as PyVRP's compute_neighbours gives them for this
     problem (no time windows: proximity is distance), but from the grid k-NN: ~10 ms
     instead of ~170 ms at n = 1000."""
-    nearest = nearest_neighbours(instance.coords_m[1:], k)
+    nearest = point_neighbours(instance, k)
     acts = [Activity(ActivityType.CLIENT, c) for c in range(instance.n_points)]
     return {acts[c]: [acts[j] for j in row] for c, row in enumerate(nearest.tolist())}
 
