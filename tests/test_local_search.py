@@ -214,6 +214,42 @@ def test_a_long_refinement_also_runs_pyvrp_from_its_own_start(monkeypatch):
     assert trips_mission_time_s(instance, trips) <= trips_mission_time_s(
         instance, order_trips(instance, start)
     )
+    assert_in_best_order(instance, trips)
+
+
+def assert_in_best_order(instance: Instance, trips) -> None:
+    """Flown as given, the trips take as long as after `order_trips` (the planner relies on it)."""
+    best = trips_mission_time_s(instance, order_trips(instance, trips))
+    assert trips_mission_time_s(instance, trips) == pytest.approx(best, rel=1e-12)
+
+
+@pytest.mark.parametrize("method", ["numpy", "pyvrp", "auto"])
+@pytest.mark.parametrize("charger", [None, LIMITED_CHARGER], ids=["paper", "limited"])
+def test_refine_returns_its_trips_in_the_best_order(method, charger):
+    instance = uniform_instance(60, seed=12, charger=charger)
+    start = clarke_wright_trips(instance)[::-1]  # unordered on purpose
+    trips = refine(instance, start, time.perf_counter() + 0.05, method=method)
+    assert_feasible_trips(instance, trips)
+    assert_in_best_order(instance, trips)
+
+
+def test_refine_with_pyvrp_does_not_order_trips_said_to_be_ordered(monkeypatch):
+    import service.solvers.local_search as module
+
+    instance = uniform_instance(40, seed=13)
+    start = local_search(instance, clarke_wright_trips(instance))  # ordered
+    ordered_calls = []
+    real = module.order_trips
+
+    def spy(instance, trips):
+        ordered_calls.append(len(trips))
+        return real(instance, trips)
+
+    monkeypatch.setattr(module, "order_trips", spy)
+    assert refine_with_pyvrp(instance, start, time.perf_counter(), ordered=True) == start
+    assert ordered_calls == []
+    assert refine_with_pyvrp(instance, start[::-1], time.perf_counter()) == real(instance, start[::-1])
+    assert ordered_calls == [len(start)]
 
 
 def test_pyvrp_stops_earlier_before_the_deadline_on_larger_instances(monkeypatch):

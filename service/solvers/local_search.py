@@ -403,8 +403,10 @@ def refine_with_pyvrp(
     seed: int = 0,
     patience_s: float | None = None,
     setup=None,
+    ordered: bool = False,
 ) -> list[list[int]]:
-    """Seed PyVRP with `trips`, run it until `deadline`; the better (mission time) of seed and result.
+    """Seed PyVRP with `trips`, run it until `deadline`; the better (mission time) of seed and
+    result, ordered by `order_trips` (`ordered`: the trips already are; not done again).
 
     PyVRP's search stops `pyvrp_overrun_s` before the deadline, or earlier when its
     slowest pass so far would run past that (`run_pyvrp(look_ahead=True)`), or after
@@ -414,7 +416,7 @@ def refine_with_pyvrp(
     """
     from service.solvers.pyvrp_adapter import run_pyvrp
 
-    seed_trips = order_trips(instance, trips)
+    seed_trips = [list(t) for t in trips] if ordered else order_trips(instance, trips)
     search_deadline = pyvrp_stop(instance, deadline)
     if not pyvrp_worthwhile(instance, search_deadline):
         return seed_trips
@@ -499,7 +501,7 @@ def refine(
 
             setup = pyvrp_setup(instance, seed)  # one set-up for both halves
             improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s, setup)
-        return refine_with_pyvrp(instance, improved, deadline, seed, patience_s, setup)
+        return refine_with_pyvrp(instance, improved, deadline, seed, patience_s, setup, ordered=True)
     return improved
 
 
@@ -538,7 +540,8 @@ def _better_of_a_cold_start(
     patience_s: float | None,
     setup=None,
 ) -> list[list[int]]:
-    """PyVRP from its own start for half the time left; the better (mission time) of it and `trips`."""
+    """PyVRP from its own start for half the time left; the better (mission time) of it and
+    `trips` (ordered, as `local_search` returns them), ordered."""
     from service.solvers.pyvrp_adapter import run_pyvrp
 
     now = time.perf_counter()
