@@ -156,7 +156,8 @@ class _DeadlineAwareSearch:
 def granular_neighbours(instance: Instance, k: int = NUM_NEIGHBOURS) -> dict[Activity, list[Activity]]:
     """Each client's k nearest clients, as PyVRP's compute_neighbours gives them for this
     problem (no time windows: proximity is distance), but from the grid k-NN: ~10 ms
-    instead of ~170 ms at n = 1000."""
+    instead of ~170 ms at n = 1000, and nothing when Clarke-Wright or our local search
+    already computed the instance's lists (`point_neighbours`)."""
     nearest = point_neighbours(instance, k)
     acts = [Activity(ActivityType.CLIENT, c) for c in range(instance.n_points)]
     return {acts[c]: [acts[j] for j in row] for c, row in enumerate(nearest.tolist())}
