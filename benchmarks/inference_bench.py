@@ -50,7 +50,9 @@ MODEL_DIR = REPO / "checkpoints" / "policy"
 
 
 def parsed_of(instance: Instance) -> ParsedRequest:
-    return ParsedRequest(instance, [None] * instance.n_points, False, None)
+    """A parsed request on a fresh copy of `instance` (`unshared`), as every service request
+    builds its own: no plan finds what an earlier one cached on the instance."""
+    return ParsedRequest(unshared(instance), [None] * instance.n_points, False, None)
 
 
 def timed(fn):

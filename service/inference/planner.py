@@ -167,7 +167,6 @@ class _Outcome:
     fallback_reason: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
     stages: list[dict[str, Any]] = field(default_factory=list)
-    ordered: bool = False  # trips already as order_trips leaves them (refine returns them so)
 
 
 def _stage(name: str, t0: float, instance: Instance, trips, mission_s: float | None = None) -> dict[str, Any]:
@@ -302,7 +301,8 @@ class RoutePlanner:
     def _result(
         self, instance: Instance, outcome: _Outcome, start: float, budget_ms: float, mode: str
     ) -> PlanResult:
-        trips = outcome.trips if outcome.ordered else order_trips(instance, outcome.trips)
+        # refine returns its trips as order_trips leaves them: not ordered again
+        trips = outcome.trips if outcome.refined else order_trips(instance, outcome.trips)
         route = trips_to_route(trips)
         problems = route_problems(instance, route)
         if problems:  # never expected: every stage keeps routes feasible
@@ -344,7 +344,7 @@ class RoutePlanner:
             method=self.settings.refine_method,
             patience_s=self._refine_patience_s(instance),
         )
-        outcome.refined = outcome.ordered = True  # refine returns ordered trips
+        outcome.refined = True  # refine returns ordered trips (`_result` relies on it)
         mission_s = trips_mission_time_s(instance, outcome.trips)
         outcome.stages.append(_stage("refine", t0, instance, outcome.trips, mission_s))
         return outcome
