@@ -78,9 +78,9 @@ def check_choices(settings) -> None:
 class Phase:
     """A stretch of the curriculum: sizes drawn uniformly from [n_min, n_max] for `minutes`
     of optimiser time; `lr`, `leader_coef`, `first_step_target`, `first_step_coef`,
-    `first_step_temperature` and `objective` override the config's for this phase (None:
-    the config's). With `lr_end` the learning rate follows a cosine from the phase's lr
-    down to `lr_end` over its minutes."""
+    `first_step_temperature`, `objective` and `imitation_coef` override the config's for this
+    phase (None: the config's). With `lr_end` the learning rate follows a cosine from the
+    phase's lr down to `lr_end` over its minutes."""
 
     n_min: int
     n_max: int
@@ -91,12 +91,15 @@ class Phase:
     first_step_coef: float | None = None
     first_step_temperature: float | None = None
     objective: str | None = None
+    imitation_coef: float | None = None
     lr_end: float | None = None
 
     def __post_init__(self):
         check_choices(self)
         if self.lr_end is not None and not self.lr_end > 0:
             raise ValueError(f"lr_end {self.lr_end!r}: a learning rate above 0")
+        if self.imitation_coef is not None and not self.imitation_coef >= 0:
+            raise ValueError(f"imitation_coef {self.imitation_coef!r}: a weight of 0 or more")
 
     def setting(self, name: str, cfg: TrainConfig):
         """This phase's value of a training setting, or the config's where the phase sets none."""
@@ -364,7 +367,7 @@ class Trainer:
             out["loss"] += loss.item()
         if objective in ("imitation", "both"):
             loss, greedy_cost = self.imitation_loss(n)
-            loss = loss * (cfg.imitation_coef if objective == "both" else 1.0)
+            loss = loss * (phase.setting("imitation_coef", cfg) if objective == "both" else 1.0)
             loss.backward()
             out["loss"] += loss.item()
             out.setdefault("batch", cfg.imitation_batch)

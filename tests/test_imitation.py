@@ -115,6 +115,30 @@ def test_an_imitation_phase_trains_on_teacher_forced_rollouts(tmp_path, objectiv
         Phase(6, 10, 1.0, objective="imitate")
 
 
+def test_a_phase_weights_its_imitation_term_with_its_own_coefficient(tmp_path):
+    """The same seeded step with the phase's imitation_coef at 0, 1 and 3: the step's loss
+    is the RL loss plus coef x the same imitation loss (the RL term comes first, so both
+    terms see the same instances)."""
+
+    def first_loss(**phase_settings) -> float:
+        run_dir = tmp_path / f"run{len(list(tmp_path.iterdir()))}"
+        cfg = tiny_config(run_dir, imitation_batch=4, imitation_coef=0.5)
+        cfg.phases = [Phase(6, 10, 10.0, **phase_settings)]
+        cfg.max_steps = 1
+        trainer = Trainer(cfg)
+        trainer.run()
+        return trainer.history[0]["train_loss"]
+
+    rl = first_loss(objective="rl")
+    assert first_loss(objective="both", imitation_coef=0.0) == pytest.approx(rl, abs=1e-6)
+    one = first_loss(objective="both", imitation_coef=1.0) - rl
+    assert one > 0  # a cross-entropy
+    assert first_loss(objective="both", imitation_coef=3.0) - rl == pytest.approx(3 * one, rel=1e-4)
+    assert first_loss(objective="both") - rl == pytest.approx(0.5 * one, rel=1e-4)  # the config's
+    with pytest.raises(ValueError, match="imitation_coef"):
+        Phase(6, 10, 1.0, imitation_coef=-0.1)
+
+
 def test_objective_and_imitation_batch_flags_reach_the_config(captured_train_configs):
     import model_export.train as train_module
 
