@@ -141,15 +141,18 @@ def test_integer_metric_rounds_the_safe_way():
         np.vstack([np.random.default_rng(1).normal(c, 50, (100, 2)) for c in [(0, 0), (4000, 0), (0, 4000)]]),
         np.repeat(np.random.default_rng(2).uniform(0, 10, (80, 2)), 5, axis=0),
         np.vstack([np.random.default_rng(3).uniform(0, 100, (500, 2)), [[9000, 9000]]]),
+        np.random.default_rng(4).uniform(-5000, 5000, (20, 2)),  # dense rows sorted whole at k = 10 and 40
+        np.random.default_rng(5).uniform(-5000, 5000, (100, 2)),  # dense rows partitioned
+        np.repeat(np.random.default_rng(6).uniform(0, 10, (30, 2)), 3, axis=0),
     ],
-    ids=["uniform", "clusters", "duplicates", "outlier"],
+    ids=["uniform", "clusters", "duplicates", "outlier", "n20", "n100", "small-duplicates"],
 )
 @pytest.mark.parametrize("k", [1, 10, 40])
 def test_nearest_neighbours_match_brute_force(points, k):
     near = nearest_neighbours(points, k)
     full = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
     np.fill_diagonal(full, np.inf)
-    expected = np.sort(full, axis=1)[:, :k]
+    expected = np.sort(full, axis=1)[:, : min(k, len(points) - 1)]
     got = np.take_along_axis(full, near, axis=1)
     assert_allclose(got, expected)  # same distances (ties may pick other points)
     assert np.all(near != np.arange(len(points))[:, None])
@@ -158,6 +161,14 @@ def test_nearest_neighbours_match_brute_force(points, k):
 def test_nearest_neighbours_small_inputs():
     assert nearest_neighbours(np.zeros((1, 2)), 5).shape == (1, 0)
     assert_array_equal(nearest_neighbours(np.array([[0.0, 0], [1, 0], [5, 0]]), 5), [[1, 2], [0, 2], [1, 0]])
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])  # rows of 5 sorted whole (k = 3) or partitioned (k = 1, 2)
+def test_nearest_neighbours_break_ties_by_index(k):
+    # a plus sign: the centre (0) is 1 from each arm (1-4), the arms sqrt(2) or 2 from each other
+    plus = np.array([[0.0, 0], [1, 0], [0, 1], [-1, 0], [0, -1]])
+    expected = [[1, 2, 3], [0, 2, 4], [0, 1, 3], [0, 2, 4], [0, 1, 3]]
+    assert_array_equal(nearest_neighbours(plus, k), np.array(expected)[:, :k])
 
 
 def test_point_neighbours_are_computed_once_per_instance_and_sliced():
