@@ -121,8 +121,7 @@ def test_a_phase_weights_its_imitation_term_with_its_own_coefficient(tmp_path):
     terms see the same instances)."""
 
     def first_loss(**phase_settings) -> float:
-        run_dir = tmp_path / f"run{len(list(tmp_path.iterdir()))}"
-        cfg = tiny_config(run_dir, imitation_batch=4, imitation_coef=0.5)
+        cfg = tiny_config(tmp_path / "run", imitation_batch=4, imitation_coef=0.5)
         cfg.phases = [Phase(6, 10, 10.0, **phase_settings)]
         cfg.max_steps = 1
         trainer = Trainer(cfg)

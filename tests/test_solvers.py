@@ -163,12 +163,23 @@ def test_nearest_neighbours_small_inputs():
     assert_array_equal(nearest_neighbours(np.array([[0.0, 0], [1, 0], [5, 0]]), 5), [[1, 2], [0, 2], [1, 0]])
 
 
-@pytest.mark.parametrize("k", [1, 2, 3])  # rows of 5 sorted whole (k = 3) or partitioned (k = 1, 2)
-def test_nearest_neighbours_break_ties_by_index(k):
+@pytest.mark.parametrize("k", [3, 4])  # rows of 5 are sorted whole from k = 3 on
+def test_rows_sorted_whole_break_ties_by_index(k):
     # a plus sign: the centre (0) is 1 from each arm (1-4), the arms sqrt(2) or 2 from each other
+    # (with k = 1 or 2 the rows are partitioned and tie at the k-th value: any of the tied may come)
     plus = np.array([[0.0, 0], [1, 0], [0, 1], [-1, 0], [0, -1]])
-    expected = [[1, 2, 3], [0, 2, 4], [0, 1, 3], [0, 2, 4], [0, 1, 3]]
+    expected = [[1, 2, 3, 4], [0, 2, 4, 3], [0, 1, 3, 4], [0, 2, 4, 1], [0, 1, 3, 2]]
     assert_array_equal(nearest_neighbours(plus, k), np.array(expected)[:, :k])
+
+
+@pytest.mark.parametrize("k", [1, 2])
+def test_partitioned_rows_tied_at_the_kth_value_keep_the_nearest(k):
+    plus = np.array([[0.0, 0], [1, 0], [0, 1], [-1, 0], [0, -1]])  # as above; every row ties
+    near = nearest_neighbours(plus, k)
+    d = np.hypot(*(plus[near] - plus[:, None, :]).transpose(2, 0, 1))
+    assert_allclose(d, np.array([[1, 1], [1, 2**0.5], [1, 2**0.5], [1, 2**0.5], [1, 2**0.5]])[:, :k])
+    assert np.all(near != np.arange(5)[:, None])
+    assert all(len(set(row)) == k for row in near.tolist())
 
 
 def test_point_neighbours_are_computed_once_per_instance_and_sliced():
