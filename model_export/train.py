@@ -22,8 +22,11 @@ Two baselines:
   multiplied by that factor in both terms (Leader Reward, Wang et al. 2024): what is
   served is the best of several rollouts (multistart) or the most likely one (greedy),
   not their mean.
-- `rollout`: the paper's greedy-rollout baseline (a frozen copy, replaced when the
-  trained policy beats it on the validation set).
+- `rollout`: the paper's greedy-rollout baseline: one rollout sampled from the base per
+  instance (`rollout_batch` instances a step), its advantage against the greedy rollout of a
+  frozen copy, replaced at the end of an epoch when the trained policy's greedy gap to
+  Clarke-Wright on the validation set is below the copy's (the paper's paired t-test
+  becomes a plain comparison of means). It trains exactly the served greedy rollout.
 
 The `objective` (per phase) may add or substitute imitation: cross-entropy of
 teacher-forced rollouts towards the policy's own greedy route after the service's local
@@ -124,6 +127,7 @@ class TrainConfig:
     rollout_budget: int = 640  # B * R per batch (rollouts per optimiser step)
     max_rollouts: int = 100  # forced starts per instance (a random subset when n is larger)
     baseline: str = "pomo"
+    rollout_batch: int | None = None  # instances a step of the `rollout` baseline (None: as pomo's)
     first_step_coef: float = 1.0
     first_step_target: str = "expected"  # or "best_greedy" / "soft_greedy": see first_step_loss
     first_step_temperature: float = 0.03  # of "soft_greedy", a fraction of the mean greedy length
@@ -145,6 +149,8 @@ class TrainConfig:
 
     def __post_init__(self):
         check_choices(self)
+        if self.rollout_batch is not None and not self.rollout_batch >= 2:
+            raise ValueError(f"rollout_batch {self.rollout_batch!r}: at least 2 instances a step")
 
     @classmethod
     def from_dict(cls, raw: dict) -> TrainConfig:
@@ -289,11 +295,14 @@ class Trainer:
         self.history: list[dict] = []
         self.val_batches, self.val_cw = reference_set(cfg.val_seed, cfg.val_per_cell, cfg.val_sizes)
         self.baseline_policy: AttentionPolicy | None = None
+        self.baseline_greedy_gap = float("inf")  # the frozen copy's greedy gap (%) to Clarke-Wright
         self.run_dir = Path(cfg.run_dir)
         if resume:
             self.load(resume)
         if cfg.baseline == "rollout" and self.baseline_policy is None:
             self.baseline_policy = copy.deepcopy(self.policy).eval()
+            if self.rank == 0 and resume:  # a trained copy: what the policy has to beat to replace it
+                self.baseline_greedy_gap = self.validate()["greedy_gap_cw_pct"]
 
     # -- checkpoints ---------------------------------------------------------------
     def state_dict(self) -> dict:
@@ -301,6 +310,7 @@ class Trainer:
             "policy": self.policy.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "baseline_policy": self.baseline_policy.state_dict() if self.baseline_policy else None,
+            "baseline_greedy_gap": self.baseline_greedy_gap,
             "step": self.step,
             "epoch": self.epoch,
             "elapsed_s": self.elapsed_s,
@@ -321,6 +331,7 @@ class Trainer:
         if state.get("baseline_policy") is not None:
             self.baseline_policy = copy.deepcopy(self.policy).eval()
             self.baseline_policy.load_state_dict(state["baseline_policy"])
+            self.baseline_greedy_gap = state.get("baseline_greedy_gap", float("inf"))
         self.step = state.get("step", 0)
         self.epoch = state.get("epoch", 0)
         self.elapsed_s = state.get("elapsed_s", 0.0)
@@ -381,6 +392,8 @@ class Trainer:
         cfg = self.cfg
         rollouts = min(n, cfg.max_rollouts)
         batch_size = max(2, cfg.rollout_budget // rollouts)
+        if cfg.baseline == "rollout" and cfg.rollout_batch is not None:
+            batch_size = cfg.rollout_batch
         coords, r = _tensor(sample_instances(self.rng, batch_size, n), self.device)
         if cfg.baseline == "pomo":
             starts = torch.stack(
@@ -490,8 +503,9 @@ class Trainer:
                     writer.writeheader()
                 writer.writerow(row)
             score = validation_score(figures)
-            if self.cfg.baseline == "rollout" and self.baseline_policy is not None:
+            if self.baseline_policy is not None and figures["greedy_gap_cw_pct"] < self.baseline_greedy_gap:
                 self.baseline_policy.load_state_dict(self.policy.state_dict())
+                self.baseline_greedy_gap = figures["greedy_gap_cw_pct"]
             if score < self.best_score:
                 self.best_score = score
                 self.save("best.pt")
@@ -534,6 +548,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--run-dir")
     parser.add_argument("--resume", help="checkpoint (.pt) to resume from")
     parser.add_argument("--baseline", choices=["pomo", "rollout"])
+    parser.add_argument("--rollout-batch", type=int, help="instances per step of the rollout baseline")
     parser.add_argument("--minutes", type=float, help="scale every phase so the total is this long")
     parser.add_argument("--max-steps", type=int)
     parser.add_argument("--steps-per-epoch", type=int)
@@ -553,6 +568,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in (
         "run_dir",
         "baseline",
+        "rollout_batch",
         "max_steps",
         "steps_per_epoch",
         "lr",

@@ -399,3 +399,38 @@ def test_first_step_greedy_is_the_rollout_from_the_chosen_start():
     assert np.all(figures["best"] <= figures["greedy"] + 1e-9) and np.all(figures["best"] <= figures["mean"])
     assert np.all((figures["rank"] >= 1) & (figures["rank"] <= 9))
     assert np.all((figures["entropy"] >= 0) & (figures["entropy"] <= np.log(9) + 1e-6))
+
+
+def test_the_rollout_baseline_takes_rollout_batch_instances_and_is_replaced_only_by_a_better_greedy(
+    tmp_path, monkeypatch
+):
+    import model_export.train as train_module
+
+    cfg = tiny_config(tmp_path / "run", baseline="rollout", rollout_batch=5)
+    cfg.max_steps = 1
+    trainer = Trainer(cfg)
+    out = trainer.train_step(cfg.phases[0])
+    assert out["batch"] == 5  # not rollout_budget // n
+    with pytest.raises(ValueError, match="rollout_batch"):
+        TrainConfig(rollout_batch=1)
+
+    gaps = iter([4.0, 6.0, 3.0])  # the policy's greedy gap at three epoch ends
+    monkeypatch.setattr(
+        train_module.Trainer,
+        "validate",
+        lambda self: {"greedy_gap_cw_pct": next(gaps), "multistart_gap_cw_pct": 0.0},
+    )
+    frozen = []
+    for expected_gap in (4.0, 4.0, 3.0):  # replaced at 4 (from inf), kept at 6, replaced at 3
+        with torch.no_grad():
+            for p in trainer.policy.parameters():
+                p.add_(0.01)
+        trainer.end_epoch([], cfg.phases[0], tmp_path / "log.csv")
+        assert trainer.baseline_greedy_gap == expected_gap
+        frozen.append(next(trainer.baseline_policy.parameters()).detach().clone())
+    live = next(trainer.policy.parameters()).detach()
+    assert torch.equal(frozen[0], frozen[1]) and not torch.equal(frozen[1], live)
+    assert torch.equal(frozen[2], live)
+    resumed = Trainer(cfg, resume=str(tmp_path / "run" / "last.pt"))
+    assert resumed.baseline_greedy_gap == 3.0
+    assert torch.equal(next(resumed.baseline_policy.parameters()), live)
