@@ -217,6 +217,37 @@ def test_clarke_wright_at_1000_points_is_fast_and_unchanged():
     assert elapsed < 0.5  # ~20 ms on an idle core; generous for CI
 
 
+def textbook_savings_trips(instance: Instance) -> set[tuple[int, ...]]:
+    """Clarke-Wright over every pair, one pair at a time (no filtering): the trips as tuples
+    read from the smaller end, for comparison."""
+    n, xy, d0 = instance.n_points, instance.coords_m, instance.depot_distance_m
+    pairs = [(i, j) for i in range(1, n + 1) for j in range(i + 1, n + 1)]
+    saving = [d0[i] + d0[j] - math.dist(xy[i], xy[j]) for i, j in pairs]
+    trips = {p: [p] for p in range(1, n + 1)}
+    trip_of = {p: p for p in range(1, n + 1)}
+    for rank in sorted(range(len(pairs)), key=lambda r: -saving[r]):  # stable: ties in pair order
+        (i, j), s = pairs[rank], saving[rank]
+        a, b = trips[trip_of[i]], trips[trip_of[j]]
+        if a is b or s <= 0 or i not in (a[0], a[-1]) or j not in (b[0], b[-1]):
+            continue
+        joined = (a if a[-1] == i else a[::-1]) + (b if b[0] == j else b[::-1])
+        if trip_distances_m(instance, [joined])[0] > instance.max_trip_distance_m:
+            continue
+        del trips[trip_of[j]]
+        trips[trip_of[i]] = joined
+        for p in joined:
+            trip_of[p] = trip_of[i]
+    return {tuple(t) if t[0] < t[-1] else tuple(t[::-1]) for t in trips.values()}
+
+
+@pytest.mark.parametrize("n,seed,charger", [(20, 1, None), (60, 2, LIMITED_CHARGER), (120, 3, None)])
+def test_clarke_wright_makes_the_textbook_merges(n, seed, charger):
+    # n = 120: 7140 pairs, 28 blocks of the vectorised filter; the limited charger: shorter trips
+    instance = uniform_instance(n, seed=seed, charger=charger)
+    trips = clarke_wright_trips(instance)
+    assert {tuple(t) if t[0] < t[-1] else tuple(t[::-1]) for t in trips} == textbook_savings_trips(instance)
+
+
 # --- time limits --------------------------------------------------------------------------
 
 

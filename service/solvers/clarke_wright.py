@@ -5,6 +5,11 @@ trip stays within the safe range R. Above `all_pairs_up_to` points only each poi
 `neighbours` nearest points are candidates (grid k-NN, no dense matrix), and a point
 that has become interior to a trip is skipped at once, which keeps n = 1000 near 20 ms
 (n = 200: 3 ms instead of 6 ms with all pairs, 0.1 % longer on average).
+
+Most pairs reach the merge loop after one of their points has become interior (at
+n = 200 about 270 of 4 700 are still open when their turn comes), so the loop takes the
+pairs in blocks and drops those with an interior point in one vectorised pass first; the
+merges made are the same as one pair at a time (interior never reverts).
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ import numpy as np
 from service.core.instance import Instance
 from service.core.trips import order_trips, trips_to_route
 from service.solvers.neighbours import point_neighbours
+
+MERGE_BLOCK = 256  # savings pairs filtered per vectorised pass of the merge loop
 
 
 def _candidate_pairs(instance: Instance, neighbours: int, all_pairs_up_to: int):
@@ -47,41 +54,51 @@ def clarke_wright_trips(
     # a trip through the edge i-j is at least d0[i] + dij + d0[j] long: never mergeable beyond R
     useful = np.flatnonzero((savings > 0) & (d0[i_idx] + d0[j_idx] + dij <= limit_m))
     order = useful[np.argsort(-savings[useful], kind="stable")]
+    i_sorted, j_sorted, s_sorted = i_idx[order], j_idx[order], savings[order]
 
     routes: dict[int, list[int]] = {p: [p] for p in range(1, n + 1)}
     length_m = (2.0 * d0).tolist()
     route_of = list(range(n + 1))
     interior = bytearray(n + 1)  # once inside a trip, a point can never be merged at again
-    for i, j, s in zip(i_idx[order].tolist(), j_idx[order].tolist(), savings[order].tolist()):
-        if interior[i] or interior[j]:
+    interior_now = np.frombuffer(interior, dtype=np.bool_)
+    for start in range(0, len(order), MERGE_BLOCK):
+        # a pair with an interior end stays unmergeable: drop those in one vectorised pass
+        # from the block's start state, then merge the rest in order
+        i_block, j_block = i_sorted[start : start + MERGE_BLOCK], j_sorted[start : start + MERGE_BLOCK]
+        live = np.flatnonzero(~(interior_now[i_block] | interior_now[j_block]))
+        if not len(live):
             continue
-        ri, rj = route_of[i], route_of[j]
-        if ri == rj:
-            continue
-        merged_m = length_m[ri] + length_m[rj] - s
-        if merged_m > limit_m:
-            continue
-        a, b = routes[ri], routes[rj]
-        if len(a) > 1:
-            interior[i] = 1
-            if a[-1] != i:
-                a.reverse()
-        if len(b) > 1:
-            interior[j] = 1
-            if b[0] != j:
-                b.reverse()
-        if len(a) < len(b):
-            keep, drop = rj, ri
-            routes[rj] = a + b
-            for p in a:
-                route_of[p] = rj
-        else:
-            keep, drop = ri, rj
-            a.extend(b)
-            for p in b:
-                route_of[p] = ri
-        length_m[keep] = merged_m
-        del routes[drop]
+        pick = live + start
+        for i, j, s in zip(i_block[live].tolist(), j_block[live].tolist(), s_sorted[pick].tolist()):
+            if interior[i] or interior[j]:
+                continue
+            ri, rj = route_of[i], route_of[j]
+            if ri == rj:
+                continue
+            merged_m = length_m[ri] + length_m[rj] - s
+            if merged_m > limit_m:
+                continue
+            a, b = routes[ri], routes[rj]
+            if len(a) > 1:
+                interior[i] = 1
+                if a[-1] != i:
+                    a.reverse()
+            if len(b) > 1:
+                interior[j] = 1
+                if b[0] != j:
+                    b.reverse()
+            if len(a) < len(b):
+                keep, drop = rj, ri
+                routes[rj] = a + b
+                for p in a:
+                    route_of[p] = rj
+            else:
+                keep, drop = ri, rj
+                a.extend(b)
+                for p in b:
+                    route_of[p] = ri
+            length_m[keep] = merged_m
+            del routes[drop]
     return list(routes.values())
 
 
