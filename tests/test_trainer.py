@@ -434,3 +434,13 @@ def test_the_rollout_baseline_takes_rollout_batch_instances_and_is_replaced_only
     resumed = Trainer(cfg, resume=str(tmp_path / "run" / "last.pt"))
     assert resumed.baseline_greedy_gap == 3.0
     assert torch.equal(next(resumed.baseline_policy.parameters()), live)
+
+
+def test_the_rollout_batch_flag_reaches_the_config(tmp_path, captured_train_configs):
+    import model_export.train as train_module
+
+    cfg = tiny_config(tmp_path / "run")
+    (tmp_path / "c.json").write_text(json.dumps(cfg.to_dict()))
+    args = ["--config", str(tmp_path / "c.json"), "--baseline", "rollout", "--rollout-batch", "48"]
+    assert train_module.main(args) == 0
+    assert (captured_train_configs[0].baseline, captured_train_configs[0].rollout_batch) == ("rollout", 48)
