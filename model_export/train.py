@@ -484,6 +484,7 @@ class Trainer:
 
     def end_epoch(self, window: list[dict], phase: Phase, log_path: Path) -> None:
         self.epoch += 1
+        replaced = False
         if self.rank == 0:
             figures = self.validate()
             row = {
@@ -506,6 +507,7 @@ class Trainer:
             if self.baseline_policy is not None and figures["greedy_gap_cw_pct"] < self.baseline_greedy_gap:
                 self.baseline_policy.load_state_dict(self.policy.state_dict())
                 self.baseline_greedy_gap = figures["greedy_gap_cw_pct"]
+                replaced = True
             if score < self.best_score:
                 self.best_score = score
                 self.save("best.pt")
@@ -514,6 +516,15 @@ class Trainer:
                 self.save(f"epoch{self.epoch}.pt")
             plot_curve(self.history, self.run_dir / "curve.png")
             print(json.dumps(row), flush=True)
+        if self.distributed and self.baseline_policy is not None:
+            # rank 0 validates; every rank replaces its frozen copy with it (the policies are in sync)
+            decision = torch.tensor(
+                [float(replaced), self.baseline_greedy_gap], dtype=torch.float64, device=self.device
+            )
+            dist.broadcast(decision, 0)
+            if self.rank != 0 and decision[0].item():
+                self.baseline_policy.load_state_dict(self.policy.state_dict())
+                self.baseline_greedy_gap = decision[1].item()
         if self.distributed:
             dist.barrier()
 

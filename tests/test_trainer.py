@@ -303,8 +303,9 @@ def test_onnx_matches_torch_log_probs(tmp_path):
     )
 
 
-def test_ddp_two_cpu_processes(tmp_path):
-    cfg = tiny_config(tmp_path / "ddp")
+@pytest.mark.parametrize("baseline", ["pomo", "rollout"])
+def test_ddp_two_cpu_processes(tmp_path, baseline):
+    cfg = tiny_config(tmp_path / "ddp", baseline=baseline)
     (tmp_path / "cfg.json").write_text(json.dumps(cfg.to_dict()))
     env = dict(os.environ, OMP_NUM_THREADS="1")
     result = subprocess.run(
@@ -313,7 +314,7 @@ def test_ddp_two_cpu_processes(tmp_path):
             "-m",
             "torch.distributed.run",
             "--nproc_per_node=2",
-            "--master_port=29571",
+            f"--master_port={29571 if baseline == 'pomo' else 29572}",
             "-m",
             "model_export.train",
             "--config",
