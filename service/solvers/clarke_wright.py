@@ -64,12 +64,10 @@ def clarke_wright_trips(
     for start in range(0, len(order), MERGE_BLOCK):
         # a pair with an interior end stays unmergeable: drop those in one vectorised pass
         # from the block's start state, then merge the rest in order
-        i_block, j_block = i_sorted[start : start + MERGE_BLOCK], j_sorted[start : start + MERGE_BLOCK]
-        live = np.flatnonzero(~(interior_now[i_block] | interior_now[j_block]))
-        if not len(live):
-            continue
-        pick = live + start
-        for i, j, s in zip(i_block[live].tolist(), j_block[live].tolist(), s_sorted[pick].tolist()):
+        block = slice(start, start + MERGE_BLOCK)
+        i_block, j_block, s_block = i_sorted[block], j_sorted[block], s_sorted[block]
+        live = ~(interior_now[i_block] | interior_now[j_block])
+        for i, j, s in zip(i_block[live].tolist(), j_block[live].tolist(), s_block[live].tolist()):
             if interior[i] or interior[j]:
                 continue
             ri, rj = route_of[i], route_of[j]
