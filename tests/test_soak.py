@@ -1,4 +1,4 @@
-"""scripts/soak.py end to end, a few seconds long (the real soak runs for minutes: README)."""
+"""scripts/soak.py end to end, a few seconds long (the real soak runs for minutes: docs/reliability.md)."""
 
 from __future__ import annotations
 
