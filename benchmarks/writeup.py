@@ -5,13 +5,16 @@
 Generated parts: how to reproduce, the machine and versions (from the run's own
 results.md header), the comparison with the paper's published tables, every table,
 the plots, and the headline table of mean gaps over both suites. `benchmarks/notes.md`
-(hand-written: what the headline means) is placed under that table when present.
+(hand-written: what the headline means) is placed under that table when present. Notes about
+earlier runs belong in `benchmarks/results/HISTORY.md`, which is not part of the output.
+Prose is wrapped at 100 characters; tables and code blocks stay whole.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import re
 import statistics
 from collections import defaultdict
 from pathlib import Path
@@ -168,6 +171,57 @@ def wall_range_ms(walls: list[float]) -> str:
     return f"{short(low)}-{short(high)} ms"
 
 
+WIDTH = 100  # prose lines of BENCHMARKS.md; tables, code blocks, headings and images stay whole
+_LIST_ITEM = re.compile(r"^(\s*)([-*+] |\d+\. )")
+# A word that would open a block (list item, heading, quote, table row) when it starts a line.
+_OPENS_BLOCK = re.compile(r"^([-+*]|#{1,6}|\d{1,9}[.)])$|^[>|]")
+_UNITS = {"=", "%", "ms", "s", "h", "km", "m", "W", "MB"}  # kept on the line of the number before
+
+
+def wrap_line(line: str, width: int = WIDTH) -> str:
+    """One Markdown prose line (or list item) wrapped at `width`, list items with a hanging indent.
+
+    Never breaks before a word that would start a new block, inside an inline code span, nor
+    inside `n = 20` or `10 ms`."""
+    item = _LIST_ITEM.match(line)
+    first = item.group(0) if item else re.match(r"^\s*", line).group(0)
+    indent = " " * len(first)
+    tokens: list[str] = []  # words that must stay on one line, joined
+    for word in line[len(first) :].split():
+        glued = tokens and (
+            tokens[-1].count("`") % 2 == 1  # an open code span
+            or tokens[-1].endswith(" =")
+            or tokens[-1] == "="
+            or word in _UNITS
+            or _OPENS_BLOCK.match(word)
+        )
+        if glued:
+            tokens[-1] += " " + word
+        else:
+            tokens.append(word)
+    lines, current = [], first
+    for i, token in enumerate(tokens):
+        if i and len(current) + 1 + len(token) > width:
+            lines.append(current)
+            current = indent + token
+        else:
+            current += (" " if i else "") + token
+    lines.append(current)
+    return "\n".join(lines)
+
+
+def wrap_prose(text: str, width: int = WIDTH) -> str:
+    """Markdown with its prose wrapped at `width`; tables, fenced code, headings, images and
+    indented code lines are left as they are."""
+    out, fenced = [], False
+    for line in text.split("\n"):
+        if line.startswith("```"):
+            fenced = not fenced
+        keep = fenced or line.startswith(("```", "|", "#", "![", "    ")) or len(line) <= width
+        out.append(line if keep else wrap_line(line, width))
+    return "\n".join(out)
+
+
 def strip_title(text: str) -> tuple[str, str]:
     """(header bullet lines, tables) of a results.md."""
     lines = text.splitlines()
@@ -298,7 +352,7 @@ def build(results: Path, notes: Path | None) -> str:
     if load.is_file():
         text = load.read_text(encoding="utf-8").replace("# Service load", "## Service load", 1)
         parts += [text.strip(), ""]
-    return "\n".join(parts) + "\n"
+    return wrap_prose("\n".join(parts)) + "\n"
 
 
 def main(argv=None) -> int:

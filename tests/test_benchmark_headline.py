@@ -2,7 +2,7 @@
 
 import csv
 
-from benchmarks.writeup import headline_table, wall_range_ms
+from benchmarks.writeup import headline_table, wall_range_ms, wrap_prose
 
 FIELDS = ["preset", "n", "set_name", "method", "instances", "solved", "mean_gap_pct", "mean_wall_ms"]
 
@@ -45,3 +45,21 @@ def test_wall_range_switches_to_seconds_from_two():
     assert wall_range_ms([2.94, 9.31]) == "2.9-9.3 ms"
     assert wall_range_ms([191.2, 289.0]) == "191-289 ms"
     assert wall_range_ms([24.0, 4240.0]) == "0.024-4.2 s"
+
+
+def test_prose_is_wrapped_and_tables_and_code_are_not():
+    long_row = "| " + " | ".join(f"cell {i}" for i in range(30)) + " |"
+    code = "uav-route bench --suite policy        # " + "x" * 90
+    prose = "word " * 30 + "at n = 200 it took 10 ms (`python -m benchmarks.writeup`) - a dash"
+    item = "- " + "item " * 30
+    text = "\n".join([long_row, "```sh", code, "```", prose, item])
+    lines = wrap_prose(text, width=60).splitlines()
+    assert lines[:4] == [long_row, "```sh", code, "```"]
+    wrapped = lines[4:]
+    assert all(len(line) <= 60 for line in wrapped if "`python" not in line)
+    assert not any(line.startswith(("- a", "= ", "ms", "200")) for line in wrapped)
+    assert any("n = 200" in line for line in wrapped) and any("10 ms" in line for line in wrapped)
+    assert any("`python -m benchmarks.writeup`" in line for line in wrapped)
+    item_lines = wrapped[next(i for i, line in enumerate(wrapped) if line.startswith("- item")) :]
+    assert len(item_lines) > 1 and all(line.startswith("  item") for line in item_lines[1:])
+    assert " ".join(" ".join(wrapped).split()) == " ".join(f"{prose} {item}".split())
