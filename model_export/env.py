@@ -1,4 +1,4 @@
-"""Batched torch routing environment: the same masks and costs as service/core.
+"""Batched torch routing environment: the torch mirror of service/core's mask and energy model.
 
 State is (B instances, R rollouts each). The mask rule mirrors
 service/core/state.py exactly; tests/test_torch_env.py checks both on seeded
@@ -77,14 +77,21 @@ def approach_harvest_j(final_leg_m: torch.Tensor, phys: dict) -> torch.Tensor:
     return (cap_w * x_capped + kc / dh * (torch.atan(x0 / dh) - torch.atan(x_capped / dh))) / v
 
 
+def recharge_s(trip_m: torch.Tensor, final_leg_m: torch.Tensor, phys: dict) -> torch.Tensor:
+    """Hover time to full after each trip: EnergyModel.trip_recharge_s in torch."""
+    spent = phys["flight_power_w"] * trip_m / phys["speed_mps"]
+    missing = torch.clamp(spent - approach_harvest_j(final_leg_m, phys), min=0.0)
+    return torch.clamp(missing, max=phys["battery_j"]) / phys["hover_charge_rate_w"]
+
+
 def physics_constants(instance) -> dict:
-    """The scalars the torch cost needs, read off a service.core Instance."""
-    charger = instance.charger
+    """The scalars the torch cost needs, read off a service.core Instance's energy model."""
+    charger, energy = instance.charger, instance.energy
     return {
-        "speed_mps": instance.speed_mps,
-        "flight_power_w": instance.flight_power_w,
-        "battery_j": instance.battery_j,
-        "hover_charge_rate_w": instance.hover_charge_rate_w,
+        "speed_mps": energy.speed_mps,
+        "flight_power_w": energy.flight_power_w,
+        "battery_j": energy.battery_j,
+        "hover_charge_rate_w": energy.hover_charge_rate_w,
         "harvest_constant_w_m2": charger.harvest_constant_w_m2,
         "hover_height_m": charger.hover_height_m,
         "activation_radius_m": charger.activation_radius_m,
@@ -106,9 +113,7 @@ def mission_time_s(coords_m: torch.Tensor, routes: torch.Tensor, phys: dict) -> 
         1, trip_id, torch.where(final, leg, torch.zeros_like(leg))
     )
     real = torch.zeros_like(trip_m, dtype=torch.bool).scatter(1, trip_id, final)
-    spent = phys["flight_power_w"] * trip_m / phys["speed_mps"]
-    missing = torch.clamp(spent - approach_harvest_j(final_leg, phys), min=0.0)
-    hover = torch.where(real, torch.clamp(missing, max=phys["battery_j"]) / phys["hover_charge_rate_w"], 0.0)
+    hover = torch.where(real, recharge_s(trip_m, final_leg, phys), 0.0)
     if not phys["recharge_after_last_trip"]:
         last = (real.long() * torch.arange(n_slots)).argmax(dim=1, keepdim=True)
         hover = hover.scatter(1, last, 0.0)

@@ -102,7 +102,7 @@ def check_route_response(payload: dict[str, Any], body: dict[str, Any]) -> Insta
         no_harvest = energy - joules_per_m * d
         harvested = 0.0
         if b == 0:
-            harvested = min(float(instance.approach_harvest_j(d)), e_full - no_harvest)
+            harvested = min(float(instance.charger.approach_harvest_j(d, instance.speed_mps, instance.flight_power_w)), e_full - no_harvest)
             trip_rows.append((trip_m, no_harvest + harvested))
         assert close(leg["harvested_j"], harvested), (k, leg["harvested_j"], harvested)
         energy = no_harvest + harvested

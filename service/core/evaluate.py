@@ -112,26 +112,26 @@ def evaluate_route(instance: Instance, route) -> RouteEvaluation:
     n_trips = int(trip_of_leg[-1]) + 1
     trip_m = np.bincount(trip_of_leg, weights=leg_m, minlength=n_trips)
 
-    e_full = instance.battery_j
-    joules_per_m = instance.flight_power_w / instance.speed_mps
-    used_after_j = joules_per_m * _cumsum_within_groups(leg_m, trip_of_leg)
-    used_before_j = used_after_j - joules_per_m * leg_m
+    energy = instance.energy
+    e_full = energy.battery_j
+    used_after_j = energy.flight_energy_j(_cumsum_within_groups(leg_m, trip_of_leg))
+    used_before_j = used_after_j - energy.flight_energy_j(leg_m)
     energy_depart_j = e_full - used_before_j
     energy_no_harvest_j = e_full - used_after_j
 
     is_final = r[1:] == 0
     harvested_j = np.zeros_like(leg_m)
-    gain = np.minimum(instance.approach_harvest_j(leg_m[is_final]), e_full - energy_no_harvest_j[is_final])
+    gain = np.minimum(energy.approach_harvest_j(leg_m[is_final]), e_full - energy_no_harvest_j[is_final])
     harvested_j[is_final] = gain
     energy_arrive_j = energy_no_harvest_j + harvested_j
 
     arrive_at_base_j = energy_arrive_j[is_final]
-    hover_s = (e_full - arrive_at_base_j) / instance.hover_charge_rate_w
+    hover_s = energy.recharge_s(e_full - arrive_at_base_j, 0.0)
     legs = LegFigures(
         from_node=r[:-1].copy(),
         to_node=r[1:].copy(),
         distance_m=leg_m,
-        flight_s=leg_m / instance.speed_mps,
+        flight_s=energy.flight_time_s(leg_m),
         soc_depart=energy_depart_j / e_full,
         soc_arrive=energy_arrive_j / e_full,
         harvested_j=harvested_j,
@@ -141,23 +141,21 @@ def evaluate_route(instance: Instance, route) -> RouteEvaluation:
         TripFigures(
             points=r[zeros[k] + 1 : zeros[k + 1]].tolist(),
             distance_m=float(trip_m[k]),
-            flight_s=float(trip_m[k] / instance.speed_mps),
+            flight_s=float(energy.flight_time_s(trip_m[k])),
             soc_at_return=float(arrive_at_base_j[k] / e_full),
             hover_charge_s=float(hover_s[k]),
         )
         for k in range(n_trips)
     ]
     final_recharge_s = float(hover_s[-1])
-    counted_hover_s = float(hover_s[:-1].sum())
-    if instance.recharge_after_last_trip:
-        counted_hover_s += final_recharge_s
+    counted_hover_s = float(energy.counted_recharge_s(hover_s))
     distance_m = float(leg_m.sum())
     return RouteEvaluation(
         route=r.tolist(),
         legs=legs,
         trips=trips,
         distance_m=distance_m,
-        flight_time_s=distance_m / instance.speed_mps,
+        flight_time_s=float(energy.flight_time_s(distance_m)),
         hover_charge_time_s=counted_hover_s,
         final_recharge_s=final_recharge_s,
     )

@@ -8,6 +8,7 @@ from functools import cached_property
 import numpy as np
 
 from service.core.charging import ChargerParams
+from service.core.energy import EnergyModel
 from service.core.physics import ParameterError
 from service.core.uav import UavParams
 
@@ -108,34 +109,30 @@ class Instance:
         return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
 
     @cached_property
-    def flight_power_w(self) -> float:
-        return self.uav.flight_power_w
+    def energy(self) -> EnergyModel:
+        """The energy and mission-time model of this instance's UAV and charger."""
+        return EnergyModel(self.uav, self.charger, self.recharge_after_last_trip)
 
-    @cached_property
+    @property
+    def flight_power_w(self) -> float:
+        return self.energy.flight_power_w
+
+    @property
     def hover_power_w(self) -> float:
-        return self.uav.hover_power_w
+        return self.energy.hover_power_w
 
     @cached_property
     def max_trip_distance_m(self) -> float:
-        return self.uav.max_trip_distance_m
+        return self.energy.max_trip_distance_m
 
     @cached_property
     def hover_charge_rate_w(self) -> float:
-        return self.charger.hover_charge_rate_w(self.hover_power_w)
+        return self.energy.hover_charge_rate_w
 
     @property
     def battery_j(self) -> float:
-        return self.uav.battery_j
+        return self.energy.battery_j
 
     @property
     def speed_mps(self) -> float:
-        return self.uav.speed_mps
-
-    def approach_harvest_j(self, final_leg_m):
-        return self.charger.approach_harvest_j(final_leg_m, self.speed_mps, self.flight_power_w)
-
-    def trip_hover_s(self, trip_distance_m, final_leg_m):
-        """Hover time to full after a trip of the given length and final leg (vectorised)."""
-        spent_j = self.flight_power_w * np.asarray(trip_distance_m, dtype=np.float64) / self.speed_mps
-        missing_j = np.maximum(0.0, spent_j - self.approach_harvest_j(final_leg_m))
-        return np.minimum(missing_j, self.battery_j) / self.hover_charge_rate_w
+        return self.energy.speed_mps

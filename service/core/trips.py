@@ -51,8 +51,8 @@ def order_trips(instance: Instance, trips) -> list[list[int]]:
     dist_m = trip_distances_m(instance, trips)
     last_fwd = np.array([d0[t[-1]] for t in trips])
     last_rev = np.array([d0[t[0]] for t in trips])
-    hover_fwd = instance.trip_hover_s(dist_m, last_fwd)
-    hover_rev = instance.trip_hover_s(dist_m, last_rev)
+    hover_fwd = instance.energy.trip_recharge_s(dist_m, last_fwd)
+    hover_rev = instance.energy.trip_recharge_s(dist_m, last_rev)
     oriented = [t[::-1] if hr < hf else t for t, hf, hr in zip(trips, hover_fwd, hover_rev)]
     hover = np.minimum(hover_fwd, hover_rev)
     if instance.recharge_after_last_trip:
@@ -71,6 +71,6 @@ def trips_mission_time_s(instance: Instance, trips) -> float:
         return 0.0
     d0 = instance.depot_distance_m
     dist_m = trip_distances_m(instance, trips)
-    hover_s = instance.trip_hover_s(dist_m, np.array([d0[t[-1]] for t in trips]))
-    counted = hover_s.sum() if instance.recharge_after_last_trip else hover_s[:-1].sum()
-    return float(dist_m.sum() / instance.speed_mps + counted)
+    energy = instance.energy
+    recharge_s = energy.trip_recharge_s(dist_m, np.array([d0[t[-1]] for t in trips]))
+    return float(energy.mission_time_s(dist_m.sum(), energy.counted_recharge_s(recharge_s)))

@@ -91,7 +91,7 @@ class Decoded:
         if problems:
             raise DecodingError(f"{strategy} decoded an infeasible route: {'; '.join(problems)}")
         if mission_time_s is None:
-            mission_time_s = route_mission_time_s(instance, route)
+            mission_time_s = best_order_mission_time_s(instance, route)
         return cls(trips, strategy, width, rollouts, truncated, mission_time_s)
 
 
@@ -465,15 +465,13 @@ def row_mission_times(batch: RoutingBatch, group_of_row: np.ndarray, steps: np.n
     final_m = per_trip(np.where(final, leg, 0.0))
     first_m = per_trip(np.where(first, leg, 0.0))
     real = per_trip(final.astype(np.float64)) > 0
-    hover = np.minimum(instance.trip_hover_s(trip_m, final_m), instance.trip_hover_s(trip_m, first_m))
-    hover = np.where(real, hover, 0.0)
-    mission = leg.sum(axis=1) / instance.speed_mps + hover.sum(axis=1)
-    if not instance.recharge_after_last_trip:
-        mission -= hover.max(axis=1, initial=0.0)
-    return mission
+    energy = instance.energy
+    recharge = np.minimum(energy.trip_recharge_s(trip_m, final_m), energy.trip_recharge_s(trip_m, first_m))
+    recharge = np.where(real, recharge, 0.0)
+    return energy.mission_time_s(leg.sum(axis=1), energy.best_order_counted_recharge_s(recharge))
 
 
-def route_mission_time_s(instance: Instance, route) -> float:
+def best_order_mission_time_s(instance: Instance, route) -> float:
     """Mission time of a route after the best trip order and directions (vectorised)."""
     batch = RoutingBatch.whole(instance)
     steps = np.asarray(route, dtype=np.int64)[None, 1:]

@@ -55,7 +55,7 @@ from service.inference.decoding import (
     Greedy,
     Multistart,
     Sampling,
-    route_mission_time_s,
+    best_order_mission_time_s,
     strategy_for,
 )
 from service.inference.onnx_policy import ModelLoadError, OnnxPolicy
@@ -173,7 +173,7 @@ def _stage(name: str, t0: float, instance: Instance, trips, mission_s: float | N
     """One step of a plan, for the response: what ran, how long, and the mission time it reached."""
     ms = (time.perf_counter() - t0) * 1000.0
     if mission_s is None:
-        mission_s = route_mission_time_s(instance, trips_to_route(trips))
+        mission_s = best_order_mission_time_s(instance, trips_to_route(trips))
     return {"name": name, "ms": round(ms, 3), "mission_time_s": mission_s}
 
 

@@ -107,12 +107,9 @@ class _Search:
         self.rng = random.Random(seed)
         self.check = mission_time_check
         if mission_time_check:
-            self.harvest = instance.approach_harvest_j(instance.depot_distance_m).tolist()
-            self.j_per_m = instance.flight_power_w / instance.speed_mps
-            self.battery = instance.battery_j
+            self.energy = instance.energy
+            self.harvest = self.energy.approach_harvest_j(instance.depot_distance_m).tolist()
             self.rate = instance.hover_charge_rate_w
-            self.speed = instance.speed_mps
-            self.last_free = not instance.recharge_after_last_trip
             self.thover = [self._hover(self.tlen[t], self.trips[t]) for t in range(len(self.trips))]
 
     # --- state -----------------------------------------------------------------
@@ -140,8 +137,7 @@ class _Search:
         if not trip:
             return 0.0
         gain = max(self.harvest[trip[0]], self.harvest[trip[-1]])
-        missing = max(0.0, self.j_per_m * length - gain)
-        return min(missing, self.battery) / self.rate
+        return self.energy.recharge_s_scalar(length, gain, self.rate)
 
     def result(self) -> list[list[int]]:
         return [list(t) for t in self.trips if t]
@@ -381,15 +377,15 @@ class _Search:
         old_dist = sum(self.tlen[t] for t in new if t < len(self.trips))
         new_dist = sum(est[t] for t in new)
         hover = list(self.thover)
-        old_total = sum(hover) - (max(hover) if self.last_free and hover else 0.0)
+        old_total = self.energy.best_order_counted_recharge_s_scalar(hover)
         for t, trip in new.items():
             h = self._hover(est[t], trip)
             if t < len(hover):
                 hover[t] = h
             else:
                 hover.append(h)
-        new_total = sum(hover) - (max(hover) if self.last_free and hover else 0.0)
-        return (new_dist - old_dist) / self.speed + (new_total - old_total) <= 1e-9
+        new_total = self.energy.best_order_counted_recharge_s_scalar(hover)
+        return (new_dist - old_dist) / self.energy.speed_mps + (new_total - old_total) <= 1e-9
 
 
 def total_distance_m(instance: Instance, trips) -> float:

@@ -13,7 +13,7 @@ import numpy as np
 import service.inference.planner as planner_module
 from benchmarks.instances import make_instance
 from benchmarks.methods import Method, Runner
-from service.inference.decoding import route_mission_time_s
+from service.inference.decoding import best_order_mission_time_s
 from service.solvers.clarke_wright import clarke_wright_trips as cw_new
 
 sys.path.insert(0, "/tmp")
@@ -36,7 +36,7 @@ for rep in range(3):
         for name, merge in codes if rep % 2 == 0 else codes[::-1]:
             planner_module.clarke_wright_trips = merge
             out = runner.run(method, bench)
-            gap = (route_mission_time_s(bench.instance, out.route) / best[k] - 1) * 100
+            gap = (best_order_mission_time_s(bench.instance, out.route) / best[k] - 1) * 100
             res.setdefault((name, k[2]), []).append(
                 (gap, out.wall_s * 1e3, out.wall_s * 1e3 <= 10.0, out.strategy)
             )
