@@ -37,22 +37,22 @@ sys.path.insert(0, str(REPO / "tests"))
 from conftest import LIMITED_CHARGER, uniform_instance  # noqa: E402
 
 from benchmarks.methods import unshared  # noqa: E402
-from service.api.convert import ParsedRequest  # noqa: E402
-from service.api.schemas import RouteRequest  # noqa: E402
 from service.core.evaluate import mission_time_s  # noqa: E402
 from service.core.instance import Instance  # noqa: E402
 from service.inference.decoding import BeamSearch, DecodeContext, Greedy, Sampling  # noqa: E402
-from service.inference.planner import PlannerSettings, RoutePlanner  # noqa: E402
 from service.inference.problems import RoutingBatch  # noqa: E402
+from service.planning import PlanOptions  # noqa: E402
+from service.planning.learned import LearnedPlanner, PlannerSettings  # noqa: E402
 from service.solvers.errors import SolverTimeout  # noqa: E402
+from service.timing import Budget  # noqa: E402
 
 MODEL_DIR = REPO / "checkpoints" / "policy"
 
 
-def parsed_of(instance: Instance) -> ParsedRequest:
-    """A parsed request on a fresh copy of `instance` (`unshared`), as every service request
-    builds its own: no plan finds what an earlier one cached on the instance."""
-    return ParsedRequest(unshared(instance), [None] * instance.n_points, False, None)
+def fresh(instance: Instance) -> Instance:
+    """A fresh copy of `instance` (`unshared`), as every service request builds its own: no plan
+    finds what an earlier one cached on the instance."""
+    return unshared(instance)
 
 
 def timed(fn):
@@ -61,7 +61,7 @@ def timed(fn):
     return out, (time.perf_counter() - wall) * 1000.0, (time.thread_time() - cpu) * 1000.0
 
 
-def decoding_table(planner: RoutePlanner, seeds: int, preset) -> list[str]:
+def decoding_table(planner: LearnedPlanner, seeds: int, preset) -> list[str]:
     rows = [
         "| strategy | n | wall ms (median) | CPU ms (median) | trips | runs |",
         "|---|---|---|---|---|---|",
@@ -126,13 +126,13 @@ def summarise(label: str, budget: float, results, reference: dict, keys) -> str:
     return f"| {label} | {budget:g} | {mean:.1f} | {gap:+.2f}% | {wall:.1f} | {note} |"
 
 
-def plan_row(planner: RoutePlanner, instance: Instance, budget: float):
-    result, wall, _ = timed(lambda: planner.plan(parsed_of(instance), None, budget))
+def plan_row(planner: LearnedPlanner, instance: Instance, budget: float):
+    result, wall, _ = timed(lambda: planner.plan(fresh(instance), PlanOptions(), Budget.start(budget)))
     return mission_time_s(instance, result.route), wall, result.decoding
 
 
 def quality_table(planner, sizes, budgets, seeds, reference_ms, preset) -> list[str]:
-    eager = RoutePlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=None))
+    eager = LearnedPlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=None))
     eager.costs = planner.costs
     rows = [
         "| method | budget ms | mean mission s | gap to PyVRP ref | mean wall ms | note |",
@@ -149,7 +149,7 @@ def quality_table(planner, sizes, budgets, seeds, reference_ms, preset) -> list[
                 for key in keys:
                     mission, wall, decoding = plan_row(plan, instances[key], budget)
                     runs.append((mission, wall))
-                    chosen.append(decoding["strategy"])
+                    chosen.append(decoding.strategy)
                 rows.append(
                     summarise(label, budget, runs, reference, keys) + f" {', '.join(sorted(set(chosen)))}"
                 )
@@ -162,9 +162,7 @@ def quality_table(planner, sizes, budgets, seeds, reference_ms, preset) -> list[
 
 
 def decomposition_table(planner, sizes, budgets, seeds, reference_ms, preset) -> list[str]:
-    greedy_refine = RouteRequest.model_validate(
-        {"base": {"x": 0.0, "y": 0.0}, "points": [{"x": 1.0, "y": 0.0}], "decoding": "greedy", "refine": True}
-    )
+    greedy_refine = PlanOptions(decoding="greedy", refine=True)
     rows = [
         "| method | n | budget ms | mean mission s | gap to PyVRP ref | mean wall ms | note |",
         "|---|---|---|---|---|---|---|",
@@ -181,14 +179,20 @@ def decomposition_table(planner, sizes, budgets, seeds, reference_ms, preset) ->
                 for label, plan in (
                     (
                         "sectors greedy + refine",
-                        lambda i=instance, b=budget: planner.plan(parsed_of(i), greedy_refine, b),
+                        lambda i=instance, b=budget: planner.plan(fresh(i), greedy_refine, Budget.start(b)),
                     ),
-                    ("CW + refine", lambda i=instance, b=budget: planner.plan_classical(parsed_of(i), b)),
-                    ("auto", lambda i=instance, b=budget: planner.plan(parsed_of(i), None, b)),
+                    (
+                        "CW + refine",
+                        lambda i=instance, b=budget: planner.plan_classical(fresh(i), Budget.start(b)),
+                    ),
+                    (
+                        "auto",
+                        lambda i=instance, b=budget: planner.plan(fresh(i), PlanOptions(), Budget.start(b)),
+                    ),
                 ):
                     result, wall, _ = timed(plan)
                     runs[label].append((mission_time_s(instance, result.route), wall))
-                    notes[label].add(result.decoding["strategy"])
+                    notes[label].add(result.decoding.strategy)
             for label, results in runs.items():
                 row = summarise(label, budget, results, reference, keys)
                 row = row.replace(f"| {label} | {budget:g} |", f"| {label} | {n} | {budget:g} |")
@@ -211,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     preset = LIMITED_CHARGER if args.preset == "limited" else None
 
-    planner = RoutePlanner.load(args.model_dir, threads=1)
+    planner = LearnedPlanner.load(args.model_dir, threads=1)
     manifest = planner.policy.manifest
     costs = planner.warm_up()
     load = " ".join(f"{x:.2f}" for x in np.loadtxt("/proc/loadavg", usecols=(0, 1, 2)))

@@ -1,6 +1,6 @@
 """The methods compared, each timed as wall clock around one call that returns a route.
 
-Policy methods go through `RoutePlanner.plan(parsed, request, budget_ms)`, the planner
+Policy methods go through `LearnedPlanner.plan(instance, options, budget)`, the planner
 the service uses (fixed strategies with the paper's widths and no refinement, `auto`
 at an explicit budget); the clock covers everything inside the planner (encoding,
 decoding, refinement, ordering). Classical methods are called straight: Clarke-Wright,
@@ -103,13 +103,11 @@ class Runner:
     def load_planner(self):
         if self._planner is None:
             from service.api.planning import resolve_model_dir
-            from service.inference.planner import RoutePlanner
+            from service.planning.learned import LearnedPlanner
 
-            planner = RoutePlanner.load(resolve_model_dir(Path(self.model_dir)), self.threads)
+            planner = LearnedPlanner.load(resolve_model_dir(Path(self.model_dir)), self.threads)
             planner.warm_up()
-            self.model_info = dict(
-                getattr(planner, "model_info", None) or getattr(planner, "model", None) or {}
-            )
+            self.model_info = planner.model.to_dict()
             self._planner = planner
         return self._planner
 
@@ -168,23 +166,24 @@ class Runner:
         return outcome
 
     def _run_policy(self, method: Method, bench: BenchInstance) -> Outcome:
+        from service.api.convert import plan_options
         from service.api.schemas import RouteRequest
+        from service.timing import Budget
 
         planner = self.load_planner()
         request = RouteRequest.model_validate(self.request_payload(bench, method))
         parsed = self._parsed_request(bench, request)
-        budget_ms = request.latency_budget_ms
-        parsed = dataclasses.replace(parsed, instance=unshared(parsed.instance))
+        instance = unshared(parsed.instance)
         start = time.perf_counter()
-        result = planner.plan(parsed, request, budget_ms)
+        result = planner.plan(instance, plan_options(request), Budget.start(request.latency_budget_ms, start))
         wall_s = time.perf_counter() - start
-        decoding = dict(result.decoding or {})
+        decoding = result.decoding
         return Outcome(
             list(result.route),
             wall_s,
-            strategy=decoding.get("strategy"),
-            fallback=bool(decoding.get("fallback", False)),
-            note=decoding.get("fallback_reason"),
+            strategy=decoding.strategy,
+            fallback=decoding.fallback,
+            note=decoding.fallback_reason,
         )
 
     def _run_classical(self, method: Method, bench: BenchInstance) -> Outcome:

@@ -47,13 +47,13 @@ def strategy_key(fields: dict) -> str:
 
 
 def record(auto: bool) -> dict:
-    from benchmarks.instances import route_request_body
-    from service.api.convert import request_to_instance
-    from service.api.schemas import RouteRequest
-    from service.inference.planner import RoutePlanner
-    from service.inference.solve import DEFAULT_MODEL_DIR
+    from service.api.solve import DEFAULT_MODEL_DIR
+    from service.core.evaluate import evaluate_route
+    from service.planning import PlanOptions
+    from service.planning.learned import LearnedPlanner
+    from service.timing import Budget
 
-    planner = RoutePlanner.load(DEFAULT_MODEL_DIR / "policy")
+    planner = LearnedPlanner.load(DEFAULT_MODEL_DIR / "policy")
     if auto:
         planner.warm_up()
     out: dict = {}
@@ -68,17 +68,10 @@ def record(auto: bool) -> dict:
             }
             if n <= MAX_POLICY_POINTS:
                 for fields in STRATEGIES:
-                    body = {**route_request_body(instance, 60000.0), **fields, "refine": False}
-                    request = RouteRequest.model_validate(body)
-                    parsed = request_to_instance(request, max_points=1000)
-                    entry[strategy_key(fields)] = planner.plan(parsed, request, 60000.0).route
+                    options = PlanOptions(**fields, refine=False)
+                    entry[strategy_key(fields)] = planner.plan(instance, options, Budget.start(60000.0)).route
             if auto:
-                body = route_request_body(instance, 1000.0)
-                request = RouteRequest.model_validate(body)
-                parsed = request_to_instance(request, max_points=1000)
-                result = planner.plan(parsed, request, 1000.0)
-                from service.core.evaluate import evaluate_route
-
+                result = planner.plan(instance, PlanOptions(), Budget.start(1000.0))
                 entry["auto@1000ms"] = evaluate_route(instance, result.route).mission_time_s
             out[bench.key] = entry
             print(bench.key, flush=True)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from typing import Any
 
 
@@ -14,34 +13,6 @@ def _read_request(path: str) -> dict[str, Any]:
         return json.loads(sys.stdin.read())
     with open(path, encoding="utf-8") as handle:
         return json.load(handle)
-
-
-def solve_request(payload: dict[str, Any], solver: str, time_limit_ms: float | None) -> dict[str, Any]:
-    """Parse, solve with a classical solver, evaluate and build the API response."""
-    from service.api.convert import build_response, request_to_instance
-    from service.api.schemas import RouteRequest
-    from service.core.evaluate import evaluate_route
-    from service.core.trips import ordered_route
-    from service.solvers import solve
-
-    request = RouteRequest.model_validate(payload)
-    parsed = request_to_instance(request)
-    budget_ms = time_limit_ms if time_limit_ms is not None else request.latency_budget_ms
-    start = time.perf_counter()
-    route = ordered_route(parsed.instance, solve(parsed.instance, solver, budget_ms, seed=request.seed or 0))
-    evaluation = evaluate_route(parsed.instance, route)
-    compute_ms = (time.perf_counter() - start) * 1000.0
-    decoding = {
-        "strategy": solver,
-        "width": None,
-        "compute_ms": compute_ms,
-        "budget_ms": budget_ms,
-        "refined": False,
-        "fallback": False,
-        "fallback_reason": None,
-    }
-    model = {"name": f"classical-{solver}", "version": "0", "sha256": None}
-    return build_response(parsed, evaluation, decoding, model)
 
 
 def _format_error(err: Exception) -> str:
@@ -63,7 +34,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     try:
         payload = _read_request(args.request)
         if args.solver == "model":
-            from service.inference.solve import solve_with_model
+            from service.api.solve import solve_with_model
 
             body = solve_with_model(
                 payload,
@@ -74,7 +45,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
                 refine=args.refine,
             )
         else:
-            body = solve_request(payload, args.solver, args.time_limit_ms)
+            from service.api.solve import solve_classical
+
+            body = solve_classical(payload, args.solver, args.time_limit_ms)
         content = render_output(args.format, payload, body)
     except (OSError, json.JSONDecodeError, ValidationError, InstanceError, ValueError) as err:
         print(_format_error(err).replace("\n", " "), file=sys.stderr)
@@ -94,7 +67,8 @@ def render_output(fmt: str, payload: dict[str, Any], body: dict[str, Any]) -> st
     from service.api.schemas import RouteRequest
     from service.formats import render
 
-    content, _ = render(fmt, body, request_to_instance(RouteRequest.model_validate(payload)))
+    parsed = request_to_instance(RouteRequest.model_validate(payload))
+    content, _ = render(fmt, body, parsed.instance, parsed.frame)
     return content if isinstance(content, str) else json.dumps(content, indent=2)
 
 
@@ -164,7 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
         sub.add_parser(name, help=help_text, add_help=False)
     p_solve = sub.add_parser("solve", help="solve a request JSON (path or -) and print the response")
     p_solve.add_argument("request")
-    from service.inference.solve import model_available
+    from service.api.solve import model_available
 
     p_solve.add_argument(
         "--solver",
@@ -228,6 +202,7 @@ PASS_THROUGH = {
     "export": ("model_export.export", "export a trained policy to ONNX with its manifest"),
     "average": ("model_export.average", "average the policy weights of a run's last checkpoints"),
     "select": ("model_export.selection", "choose between trainer checkpoints by the held-out rule"),
+    "label": ("model_export.label", "solve seeded training instances with PyVRP into label shards"),
 }
 
 

@@ -9,7 +9,6 @@ import time
 import types
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -29,8 +28,9 @@ from service.api.app import create_app
 from service.api.planning import PlannerUnavailableError
 from service.api.settings import Settings
 from service.core.trips import trips_to_route
+from service.planning import DecodingReport, ModelInfo, PlanResult
 
-PLANNER_MODULE = "service.inference.planner"
+PLANNER_MODULE = "service.planning.learned"
 
 
 def degraded_settings(**overrides) -> Settings:
@@ -57,13 +57,13 @@ def metric_value(client: TestClient, metric_name: str, **labels: str) -> float:
     return total
 
 
-# --- a fake learned planner behind the real seam (service.inference.planner.RoutePlanner) ---
+# --- a fake learned planner behind the real seam (service.planning.learned.LearnedPlanner) ---
 
 
 class FakePlanner:
     """One trip per point: always feasible. Subclasses break it on purpose."""
 
-    model = {"name": "fake-policy", "version": "7", "sha256": "ab" * 32}
+    model = ModelInfo("fake-policy", "7", "ab" * 32)
     threads_seen: list[str] = []
     budgets_seen: list[float] = []
     load_args: list = []
@@ -79,13 +79,11 @@ class FakePlanner:
     def route(self, n: int) -> list[int]:
         return trips_to_route([[i] for i in range(1, n + 1)])
 
-    def plan(self, parsed, request, budget_ms):
+    def plan(self, instance, options, budget):
         type(self).threads_seen.append(threading.current_thread().name)
-        type(self).budgets_seen.append(budget_ms)
-        decoding = {"strategy": "greedy", "width": 1, "compute_ms": 0.25, "budget_ms": budget_ms}
-        return SimpleNamespace(
-            route=self.route(parsed.instance.n_points), decoding=decoding, model=self.model
-        )
+        type(self).budgets_seen.append(budget)
+        decoding = DecodingReport("greedy", compute_ms=0.25, budget_ms=budget.total_ms, width=1)
+        return PlanResult(self.route(instance.n_points), decoding, self.model)
 
 
 class MissingPointPlanner(FakePlanner):
@@ -99,14 +97,14 @@ class OverlongTripPlanner(FakePlanner):
 
 
 class CrashingPlanner(FakePlanner):
-    def plan(self, parsed, request, budget_ms):
+    def plan(self, instance, options, budget):
         raise RuntimeError("onnxruntime exploded")
 
 
 class SlowPlanner(FakePlanner):
-    def plan(self, parsed, request, budget_ms):
+    def plan(self, instance, options, budget):
         time.sleep(0.03)
-        return super().plan(parsed, request, budget_ms)
+        return super().plan(instance, options, budget)
 
 
 class BrokenModelPlanner(FakePlanner):
@@ -119,7 +117,7 @@ class BrokenModelPlanner(FakePlanner):
 def use_planner(monkeypatch):
     def install(planner_cls):
         module = types.ModuleType(PLANNER_MODULE)
-        module.RoutePlanner = planner_cls
+        module.LearnedPlanner = planner_cls
         monkeypatch.setitem(sys.modules, PLANNER_MODULE, module)
         planner_cls.threads_seen = []
         planner_cls.budgets_seen = []
@@ -276,8 +274,11 @@ def test_learned_planner_is_used_and_runs_in_a_worker_thread(use_planner):
         assert body["model"]["name"] == "fake-policy"
         assert metric_value(client, "uav_route_model_info", name="fake-policy", planner="learned") == 1
     assert FakePlanner.load_args[1] == 3
-    # the planner gets what is left of the request's budget; the response reports the request's
-    assert 0 < FakePlanner.budgets_seen[0] < 200 and body["decoding"]["budget_ms"] == 200
+    # the planner's budget counts from the request's arrival and ends before it, leaving time for
+    # the check and the response; the response reports the request's
+    seen = FakePlanner.budgets_seen[0]
+    assert seen.total_ms == 200 and 0 < seen.deadline - seen.started < 0.2
+    assert body["decoding"]["budget_ms"] == 200
     assert FakePlanner.threads_seen and all("AnyIO worker" in name for name in FakePlanner.threads_seen)
 
 
@@ -298,7 +299,7 @@ def test_a_bad_planner_answer_falls_back_to_clarke_wright(use_planner, planner_c
         body = response.json()
         check_route_response(payload, body)
         assert body["decoding"]["fallback"] is True
-        assert body["decoding"]["strategy"] == "clarke-wright"
+        assert body["decoding"]["strategy"] in ("clarke-wright", "clarke-wright+refine")
         assert reason_text in body["decoding"]["fallback_reason"]
         assert "exploded" not in response.text  # no internals in the body
         assert metric_value(client, "uav_route_fallbacks_total", cause=cause) == 1
@@ -347,9 +348,9 @@ def test_budget_misses_are_counted(use_planner):
 class BarrierPlanner(FakePlanner):
     barrier = threading.Barrier(2, timeout=10)
 
-    def plan(self, parsed, request, budget_ms):
+    def plan(self, instance, options, budget):
         self.barrier.wait()  # both requests must be planning at the same time
-        return super().plan(parsed, request, budget_ms)
+        return super().plan(instance, options, budget)
 
 
 def test_concurrent_requests_do_not_block_each_other(use_planner):
@@ -370,8 +371,8 @@ def test_concurrent_requests_do_not_block_each_other(use_planner):
 def test_format_uses_service_formats_render(monkeypatch, client):
     calls = []
 
-    def render(fmt, body, parsed):
-        calls.append((fmt, body["route"], parsed.instance.n_points))
+    def render(fmt, body, instance, frame):
+        calls.append((fmt, body["route"], instance.n_points))
         return "QGC WPL 110\n", "text/plain"
 
     module = types.ModuleType("service.formats")

@@ -159,13 +159,13 @@ def test_policy_methods_call_the_planner_with_the_paper_widths(monkeypatch):
     import sys
     import types
 
-    from service.api.fallback import PlanResult
+    from service.planning import DecodingReport, ModelInfo, PlanResult
     from service.solvers.clarke_wright import solve_clarke_wright
 
     calls, seen = [], []
 
     class FakePlanner:
-        model_info = {"name": "fake", "version": "test", "sha256": None}
+        model = ModelInfo("fake", "test")
 
         @classmethod
         def load(cls, model_dir, threads):
@@ -174,15 +174,17 @@ def test_policy_methods_call_the_planner_with_the_paper_widths(monkeypatch):
         def warm_up(self):
             pass
 
-        def plan(self, parsed, request, budget_ms):
-            calls.append((request.decoding, request.samples, request.beam_width, request.refine, budget_ms))
-            seen.append(parsed.instance)
-            route = solve_clarke_wright(parsed.instance)
-            return PlanResult(route, {"strategy": request.decoding, "fallback": False}, self.model_info)
+        def plan(self, instance, options, budget):
+            calls.append(
+                (options.decoding, options.samples, options.beam_width, options.refine, budget.total_ms)
+            )
+            seen.append(instance)
+            route = solve_clarke_wright(instance)
+            return PlanResult(route, DecodingReport(options.decoding, 0.0, budget.total_ms), self.model)
 
-    module = types.ModuleType("service.inference.planner")
-    module.RoutePlanner = FakePlanner
-    monkeypatch.setitem(sys.modules, "service.inference.planner", module)
+    module = types.ModuleType("service.planning.learned")
+    module.LearnedPlanner = FakePlanner
+    monkeypatch.setitem(sys.modules, "service.planning.learned", module)
     methods = build_methods(["greedy", "sample", "beam", "multistart", "auto"], [10, 200])
     rows = run_methods(tiny_instances()[:1], methods, Runner())
     assert [r.method for r in rows] == ["greedy", "sample", "beam", "multistart", "auto@10ms", "auto@200ms"]

@@ -176,7 +176,7 @@ def test_broken_model_in_degraded_mode_serves_the_flagged_fallback(tmp_path, how
         body = response.json()
         check_route_response(payload, body)
         assert body["decoding"]["fallback"] is True
-        assert body["decoding"]["strategy"] == "clarke-wright"
+        assert body["decoding"]["strategy"] in ("clarke-wright", "clarke-wright+refine")
         assert body["decoding"]["fallback_reason"].startswith("degraded mode")
         assert "uav_route_ready 0.0" in client.get("/metrics").text
 
@@ -339,8 +339,9 @@ def test_decoding_stops_soon_after_a_cancel():
 
 def test_local_search_and_pyvrp_stop_when_cancelled():
     from service.solvers.clarke_wright import clarke_wright_trips
-    from service.solvers.local_search import SearchStats, local_search, pyvrp_worthwhile
+    from service.solvers.local_search import SearchStats, local_search
     from service.solvers.pyvrp_adapter import run_pyvrp
+    from service.solvers.refine import pyvrp_worthwhile
 
     instance = Instance.build([0.0, 0.0], uniform_points(200, 5))
     trips = clarke_wright_trips(instance)

@@ -18,7 +18,7 @@ from geographiclib.geodesic import Geodesic
 from service.api.convert import request_to_instance
 from service.api.schemas import RouteRequest
 from service.cli import main as cli_main
-from service.cli import solve_request
+from service.api.solve import solve_classical as solve_request
 from service.core.geo import wgs84_to_local_m
 from service.formats import FORMATS, FormatError, render
 
@@ -111,7 +111,7 @@ def node_of(payload, lat: float, lon: float, tol_m: float = 0.01) -> int:
 def test_geojson_structure_and_lon_lat_order(latlon_case):
     body, parsed = latlon_case
     payload = latlon_payload()
-    content, media_type = render("geojson", body, parsed)
+    content, media_type = render("geojson", body, parsed.instance, parsed.frame)
     assert media_type == "application/geo+json"
     doc = json.loads(json.dumps(content, allow_nan=False))
     assert doc["type"] == "FeatureCollection"
@@ -140,7 +140,7 @@ def test_geojson_structure_and_lon_lat_order(latlon_case):
 
 def test_geojson_task_points_carry_trip_soc_and_the_mission_clock(latlon_case):
     body, parsed = latlon_case
-    doc = render("geojson", body, parsed)[0]
+    doc = render("geojson", body, parsed.instance, parsed.frame)[0]
     tasks = {
         f["properties"]["index"]: f["properties"]
         for f in doc["features"]
@@ -161,7 +161,7 @@ def test_geojson_task_points_carry_trip_soc_and_the_mission_clock(latlon_case):
 def test_geojson_of_an_xy_request_is_placed_around_origin(xy_case):
     body, parsed = xy_case
     payload = xy_payload()
-    doc = render("geojson", body, parsed)[0]
+    doc = render("geojson", body, parsed.instance, parsed.frame)[0]
     local = request_local_m(payload)
     for feature in doc["features"]:
         if feature["geometry"]["type"] != "Point":
@@ -183,13 +183,13 @@ def test_geographic_exports_of_xy_without_origin_name_origin():
     payload = xy_payload()
     del payload["origin"]
     body, parsed = solved(payload)
-    assert render("json", body, parsed) == (body, "application/json")
+    assert render("json", body, parsed.instance, parsed.frame) == (body, "application/json")
     for fmt in ("geojson", "plan", "wpl"):
         with pytest.raises(FormatError, match="origin") as err:
-            render(fmt, body, parsed)
+            render(fmt, body, parsed.instance, parsed.frame)
         assert err.value.field == "origin"
     with pytest.raises(FormatError, match="unknown format"):
-        render("kml", body, parsed)
+        render("kml", body, parsed.instance, parsed.frame)
     assert set(FORMATS) == {"json", "geojson", "plan", "wpl"}
 
 
@@ -266,7 +266,7 @@ def test_wpl_read_back_with_pymavlink(tmp_path, case):
     else:
         payload = xy_payload(recharge_after_last_trip=True)
     body, parsed = solved(payload)
-    text, media_type = render("wpl", body, parsed)
+    text, media_type = render("wpl", body, parsed.instance, parsed.frame)
     assert media_type == "text/plain" and text.startswith("QGC WPL 110\n")
     assert all(len(line.split("\t")) == 12 for line in text.splitlines()[1:])
     home, items = load_wpl(tmp_path, text)
@@ -277,7 +277,7 @@ def test_wpl_read_back_with_pymavlink(tmp_path, case):
 def test_plan_json(case, xy_case, latlon_case):
     payload = xy_payload() if case == "xy" else latlon_payload()
     body, parsed = xy_case if case == "xy" else latlon_case
-    content, media_type = render("plan", body, parsed)
+    content, media_type = render("plan", body, parsed.instance, parsed.frame)
     plan = json.loads(json.dumps(content, allow_nan=False))
     assert media_type == "application/json"
     assert plan["fileType"] == "Plan" and plan["version"] == 1 and isinstance(plan["groundStation"], str)

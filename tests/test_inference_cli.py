@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 
+from service.api.solve import model_available
 from service.cli import build_parser
 from service.cli import main as cli_main
 from service.core import evaluate_route
-from service.inference.solve import model_available
 
 
 def write_request(tmp_path, **fields):

@@ -1,4 +1,4 @@
-"""The inference engine never imports torch: a fresh interpreter loads, warms up and plans."""
+"""Planning never imports torch: a fresh interpreter loads, warms up and plans."""
 
 from __future__ import annotations
 
@@ -13,9 +13,10 @@ SCRIPT = r"""
 import json, sys
 from service.api.convert import request_to_instance
 from service.api.schemas import RouteRequest
-from service.inference.planner import RoutePlanner
+from service.planning.learned import LearnedPlanner
+from service.timing import Budget
 
-planner = RoutePlanner.load("checkpoints/policy", threads=1)
+planner = LearnedPlanner.load("checkpoints/policy", threads=1)
 planner.warm_up()
 points = [{"x": 300.0 * (i % 7) - 900.0, "y": 250.0 * (i // 7) - 700.0} for i in range(40)]
 for decoding in ("auto", "greedy", "sample", "beam", "multistart"):
@@ -23,7 +24,8 @@ for decoding in ("auto", "greedy", "sample", "beam", "multistart"):
         {"base": {"x": 0.0, "y": 0.0}, "points": points, "decoding": decoding, "samples": 8,
          "beam_width": 4, "refine": True, "latency_budget_ms": 200}
     )
-    planner.plan(request_to_instance(request), request, 200.0)
+    parsed = request_to_instance(request)
+    planner.plan(parsed.instance, parsed.options, Budget.start(200.0))
 heavy = sorted(m for m in sys.modules if m.split(".")[0] in {"torch", "model_export", "ortools"})
 print(json.dumps(heavy))
 """

@@ -75,7 +75,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             "planner %s ready=%s model=%s concurrency=%d",
             state.kind,
             state.ready,
-            state.model.get("name"),
+            state.model.name,
             settings.planning_concurrency,
         )
         try:

@@ -1,4 +1,4 @@
-"""Request schema -> core Instance, and core evaluation -> response body (one builder for CLI and server)."""
+"""Request schema -> core Instance, frame and plan options; core evaluation -> response body (one builder)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from service.core.geo import wgs84_to_local_m
 from service.core.instance import DEFAULT_MAX_POINTS, Instance, InstanceError
 from service.core.physics import ParameterError, RotorParams
 from service.core.uav import UavParams
+from service.planning import GeoFrame, PlanOptions
 
 ROTOR_FIELDS = (
     "mass_kg",
@@ -29,12 +30,11 @@ ROTOR_FIELDS = (
 
 @dataclass(frozen=True)
 class ParsedRequest:
+    """A validated request: the instance to plan, how its points are named and placed, what to plan."""
+
     instance: Instance
-    point_ids: list[str | None]
-    geographic: bool
-    lat_lon_deg: np.ndarray | None  # (n+1, 2) for WGS84 requests, base first
-    origin_deg: tuple[float, float] | None = None  # x/y requests: the base's (lat, lon), for exports
-    altitude_m: float = 30.0  # flight altitude of exported missions, above the base
+    frame: GeoFrame
+    options: PlanOptions
 
 
 def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POINTS) -> ParsedRequest:
@@ -90,13 +90,23 @@ def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POI
         recharge_after_last_trip=request.recharge_after_last_trip,
         max_points=max_points,
     )
-    return ParsedRequest(
-        instance=instance,
+    frame = GeoFrame(
         point_ids=ids,
-        geographic=geographic,
         lat_lon_deg=lat_lon,
         origin_deg=None if request.origin is None else (request.origin.lat, request.origin.lon),
         altitude_m=request.altitude_m,
+    )
+    return ParsedRequest(instance, frame, plan_options(request))
+
+
+def plan_options(request: RouteRequest) -> PlanOptions:
+    return PlanOptions(
+        decoding=request.decoding,
+        samples=request.samples,
+        beam_width=request.beam_width,
+        augment=request.augment,
+        seed=request.seed or 0,
+        refine=request.refine,
     )
 
 
@@ -114,12 +124,14 @@ def uav_from_spec(request: RouteRequest) -> UavParams:
 
 
 def build_response(
-    parsed: ParsedRequest,
+    instance: Instance,
+    frame: GeoFrame,
     evaluation: RouteEvaluation,
     decoding: dict[str, Any],
     model: dict[str, Any],
 ) -> dict[str, Any]:
-    """The API.md response body; every figure comes from the core evaluator."""
+    """The API.md response body; every figure comes from the core evaluator, `decoding` and `model`
+    are the plan's report and model as JSON objects."""
     legs = evaluation.legs
     leg_rows = [
         {
@@ -159,11 +171,11 @@ def build_response(
         "hover_charge_time_s": evaluation.hover_charge_time_s,
         "final_recharge_s": evaluation.final_recharge_s,
         "distance_m": evaluation.distance_m,
-        "max_trip_distance_m": parsed.instance.max_trip_distance_m,
+        "max_trip_distance_m": instance.max_trip_distance_m,
         "decoding": decoding,
         "model": model,
-        "point_ids": parsed.point_ids if any(i is not None for i in parsed.point_ids) else None,
+        "point_ids": frame.point_ids if any(i is not None for i in frame.point_ids) else None,
     }
-    if parsed.geographic and parsed.lat_lon_deg is not None:
-        body["coordinates"] = [{"lat": float(a), "lon": float(b)} for a, b in parsed.lat_lon_deg]
+    if frame.lat_lon_deg is not None:
+        body["coordinates"] = [{"lat": float(a), "lon": float(b)} for a, b in frame.lat_lon_deg]
     return body

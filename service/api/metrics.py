@@ -20,6 +20,8 @@ from prometheus_client import (
     generate_latest,
 )
 
+from service.planning.result import ModelInfo
+
 LATENCY_BUCKETS_S = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0)
 POINTS_BUCKETS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000)
 KNOWN_STRATEGIES = frozenset({"greedy", "sample", "beam", "multistart", "clarke-wright", "none"})
@@ -101,11 +103,11 @@ class Metrics:
             multiprocess_mode="livemax",
         )
 
-    def set_model(self, model: dict, planner_kind: str, ready: bool) -> None:
+    def set_model(self, model: ModelInfo, planner_kind: str, ready: bool) -> None:
         labels = {
-            "name": str(model.get("name") or ""),
-            "version": str(model.get("version") or ""),
-            "sha256": str(model.get("sha256") or ""),
+            "name": model.name,
+            "version": model.version,
+            "sha256": model.sha256 or "",
             "planner": planner_kind,
         }
         self.model_info.labels(**labels).set(1)

@@ -22,11 +22,12 @@ from pydantic import ValidationError
 from service.api.convert import ParsedRequest, build_response, request_to_instance
 from service.api.errors import ApiError, from_instance_error, from_validation_error
 from service.api.metrics import Metrics, strategy_label
-from service.api.planning import PlannerState, figures_finite, plan_checked, planner_budget_ms
+from service.api.planning import PlannerState, request_budget
 from service.api.schemas import ErrorBody, Readiness, RouteRequest
 from service.api.settings import Settings
 from service.cancellation import CancelToken, cancel_scope
 from service.core.instance import InstanceError
+from service.planning import plan_checked
 
 log = logging.getLogger("uav_route.routes")
 
@@ -146,7 +147,7 @@ def _render(fmt: str, body: dict[str, Any], parsed: ParsedRequest) -> tuple[byte
             400, f"the {fmt} output is not available in this build", "format_unavailable", field
         ) from None
     try:
-        content, media_type = render(fmt, body, parsed)
+        content, media_type = render(fmt, body, parsed.instance, parsed.frame)
     except (ValueError, LookupError, NotImplementedError) as err:
         at_fault = getattr(err, "field", None)
         if at_fault and at_fault != "format":
@@ -253,21 +254,23 @@ def _route(
             "budget_limit",
             "latency_budget_ms",
         )
+    budget = request_budget(budget_ms, started, parsed.instance.n_points)
     try:
-        elapsed_ms = (time.perf_counter() - started) * 1000.0
-        spend_ms = planner_budget_ms(budget_ms, elapsed_ms, parsed.instance.n_points)
-        checked = plan_checked(state, parsed, request, budget_ms, spend_ms)
+        checked = plan_checked(state.planner, state.fallback, parsed.instance, parsed.options, budget)
     except InstanceError as err:
         raise from_instance_error(err) from None
-    if not figures_finite(checked.evaluation):
+    if not checked.figures_finite:
         raise ApiError(
             422,
             "the uav/charger parameters overflow the reported figures (non-finite times or energies)",
             "invalid_instance",
             "uav",
         )
-    body = build_response(parsed, checked.evaluation, checked.decoding, checked.model)
-    strategy = strategy_label(checked.decoding.get("strategy"))
+    decoding = checked.decoding
+    body = build_response(
+        parsed.instance, parsed.frame, checked.evaluation, decoding.to_dict(), checked.model.to_dict()
+    )
+    strategy = strategy_label(decoding.strategy)
     if request.include_geojson:
         body["geojson"] = json.loads(_render("geojson", body, parsed)[0])
     if fmt == "json":
@@ -276,12 +279,10 @@ def _route(
         content, media_type = _render(fmt, body, parsed)
 
     metrics.instance_points.observe(parsed.instance.n_points)
-    compute_ms = checked.decoding.get("compute_ms")
-    if isinstance(compute_ms, (int, float)):
-        metrics.inference_duration.labels(strategy=strategy).observe(compute_ms / 1000.0)
-    if (time.perf_counter() - started) * 1000.0 > budget_ms:
+    metrics.inference_duration.labels(strategy=strategy).observe(decoding.compute_ms / 1000.0)
+    if budget.elapsed_ms() > budget_ms:
         metrics.budget_misses.labels(strategy=strategy).inc()
-    cause = checked.fallback_cause or ("planner" if checked.decoding.get("fallback") else None)
+    cause = checked.fallback_cause or ("planner" if decoding.fallback else None)
     if cause is not None:
         metrics.fallbacks.labels(cause=cause).inc()
     return RouteOutcome(content, media_type, strategy)
@@ -361,7 +362,7 @@ async def readyz(request: Request) -> JSONResponse:
     body = {
         "status": "ready" if state.ready else "not_ready",
         "planner": state.kind,
-        "model": state.model,
+        "model": state.model.to_dict(),
         "reason": state.reason,
     }
     return JSONResponse(body, status_code=200 if state.ready else 503)

@@ -94,11 +94,11 @@ def export_sync(raw: bytes, fmt: str, max_points: int) -> tuple[bytes, str]:
         raise ApiError(422, f"route: {err}", "invalid_route", "route") from None
     decoding = payload.get("decoding") if isinstance(payload.get("decoding"), dict) else {}
     model = payload.get("model") if isinstance(payload.get("model"), dict) else {}
-    body = build_response(parsed, evaluation, decoding, model)
+    body = build_response(parsed.instance, parsed.frame, evaluation, decoding, model)
     from service.formats import FormatError, render
 
     try:
-        content, media_type = render(fmt, body, parsed)
+        content, media_type = render(fmt, body, parsed.instance, parsed.frame)
     except FormatError as err:
         raise ApiError(400, str(err), "format_unavailable", err.field) from None
     if not isinstance(content, str):

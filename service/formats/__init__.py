@@ -1,4 +1,4 @@
-"""Mission-planner exports of a route response: `render(fmt, body, parsed) -> (content, media_type)`.
+"""Mission-planner exports of a route response: `render(fmt, body, instance, frame) -> (content, media_type)`.
 
 json: the response body itself; geojson: RFC 7946 FeatureCollection (service.formats.geojson);
 plan: QGroundControl `.plan` JSON; wpl: `QGC WPL 110` waypoint list (service.formats.qgc).
@@ -10,10 +10,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from service.api.convert import ParsedRequest
+from service.core.instance import Instance
 from service.formats.geojson import to_geojson
 from service.formats.mission import FormatError
 from service.formats.qgc import to_plan, to_wpl
+from service.planning.frame import GeoFrame
 
 FORMATS = ("json", "geojson", "plan", "wpl")
 MEDIA_TYPES = {
@@ -27,14 +28,16 @@ FILE_SUFFIXES = {"json": ".json", "geojson": ".geojson", "plan": ".plan", "wpl":
 __all__ = ["FILE_SUFFIXES", "FORMATS", "MEDIA_TYPES", "FormatError", "render"]
 
 
-def render(fmt: str, body: dict[str, Any], parsed: ParsedRequest) -> tuple[str | dict[str, Any], str]:
-    """The response `body` of request `parsed` in format `fmt`: (dict for JSON kinds or text, media type)."""
+def render(
+    fmt: str, body: dict[str, Any], instance: Instance, frame: GeoFrame
+) -> tuple[str | dict[str, Any], str]:
+    """The response `body` for `instance` and its `frame` in format `fmt`: (dict or text, media type)."""
     if fmt == "json":
         return body, MEDIA_TYPES["json"]
     if fmt == "geojson":
-        return to_geojson(body, parsed), MEDIA_TYPES["geojson"]
+        return to_geojson(body, instance, frame), MEDIA_TYPES["geojson"]
     if fmt == "plan":
-        return to_plan(body, parsed), MEDIA_TYPES["plan"]
+        return to_plan(body, instance, frame), MEDIA_TYPES["plan"]
     if fmt == "wpl":
-        return to_wpl(body, parsed), MEDIA_TYPES["wpl"]
+        return to_wpl(body, instance, frame), MEDIA_TYPES["wpl"]
     raise FormatError(f"unknown format {fmt!r}: one of {', '.join(FORMATS)}", "format")

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from service.api.convert import ParsedRequest
+from service.core.instance import Instance
 from service.formats.mission import mission_totals, node_lat_lon, trip_views
+from service.planning.frame import GeoFrame
 
 
 def _position(lat_lon, index: int) -> list[float]:
@@ -23,10 +24,10 @@ def _position(lat_lon, index: int) -> list[float]:
     return [float(lon), float(lat)]
 
 
-def to_geojson(body: dict[str, Any], parsed: ParsedRequest) -> dict[str, Any]:
-    lat_lon = node_lat_lon(parsed, "geojson")
-    ids = parsed.point_ids
-    totals = mission_totals(body, parsed)
+def to_geojson(body: dict[str, Any], instance: Instance, frame: GeoFrame) -> dict[str, Any]:
+    lat_lon = node_lat_lon(instance, frame, "geojson")
+    ids = frame.point_ids
+    totals = mission_totals(body, instance, frame)
     views = trip_views(body)
     features: list[dict[str, Any]] = []
     visits: dict[int, dict[str, Any]] = {}
@@ -72,7 +73,7 @@ def to_geojson(body: dict[str, Any], parsed: ParsedRequest) -> dict[str, Any]:
             "properties": {"kind": "base", "index": 0, "id": None, **totals},
         }
     )
-    for index in range(1, parsed.instance.n_points + 1):
+    for index in range(1, instance.n_points + 1):
         features.append(
             {
                 "type": "Feature",

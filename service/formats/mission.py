@@ -7,8 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from service.api.convert import ParsedRequest
 from service.core.geo import local_m_to_wgs84
+from service.core.instance import Instance
+from service.planning.frame import GeoFrame
 
 
 class FormatError(ValueError):
@@ -32,24 +33,24 @@ class TripView:
     hover_counted: bool  # whether the hover after this trip is part of mission_time_s
 
 
-def node_lat_lon(parsed: ParsedRequest, fmt: str) -> np.ndarray:
+def node_lat_lon(instance: Instance, frame: GeoFrame, fmt: str) -> np.ndarray:
     """(n+1, 2) WGS84 (lat, lon) degrees of the base (row 0) and the task points.
 
     Lat/lon requests give them back exactly; x/y requests are placed on the tangent plane
     of `origin` (the base's lat/lon), x east and y north of the base, the inverse of the
     projection lat/lon requests are routed with.
     """
-    if parsed.geographic and parsed.lat_lon_deg is not None:
-        return np.asarray(parsed.lat_lon_deg, dtype=np.float64)
-    if parsed.origin_deg is None:
+    if frame.lat_lon_deg is not None:
+        return np.asarray(frame.lat_lon_deg, dtype=np.float64)
+    if frame.origin_deg is None:
         raise FormatError(
             f"the {fmt} export needs geographic positions: an x/y request must give `origin`, the base "
             'station\'s WGS84 position, e.g. "origin": {"lat": 48.137, "lon": 11.575} '
             "(x east, y north of it in metres)",
             "origin",
         )
-    lat0, lon0 = parsed.origin_deg
-    rel = parsed.instance.coords_m - parsed.instance.coords_m[0]
+    lat0, lon0 = frame.origin_deg
+    rel = instance.coords_m - instance.coords_m[0]
     out = local_m_to_wgs84(rel[:, 0], rel[:, 1], lat0, lon0)
     out[0] = (lat0, lon0)
     return out
@@ -83,18 +84,18 @@ def trip_views(body: dict[str, Any]) -> list[TripView]:
     return views
 
 
-def mission_totals(body: dict[str, Any], parsed: ParsedRequest) -> dict[str, Any]:
+def mission_totals(body: dict[str, Any], instance: Instance, frame: GeoFrame) -> dict[str, Any]:
     """The mission-level figures every export carries."""
     return {
         "mission_time_s": body["mission_time_s"],
         "flight_time_s": body["flight_time_s"],
         "hover_charge_time_s": body["hover_charge_time_s"],
         "final_recharge_s": body["final_recharge_s"],
-        "recharge_after_last_trip": bool(parsed.instance.recharge_after_last_trip),
+        "recharge_after_last_trip": bool(instance.recharge_after_last_trip),
         "distance_m": body["distance_m"],
         "n_trips": len(body["trips"]),
-        "n_points": parsed.instance.n_points,
-        "speed_mps": float(parsed.instance.speed_mps),
-        "altitude_m": float(parsed.altitude_m),
-        "hover_height_m": float(parsed.instance.charger.hover_height_m),
+        "n_points": instance.n_points,
+        "speed_mps": float(instance.speed_mps),
+        "altitude_m": float(frame.altitude_m),
+        "hover_height_m": float(instance.charger.hover_height_m),
     }

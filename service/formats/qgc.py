@@ -16,8 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from service.api.convert import ParsedRequest
+from service.core.instance import Instance
 from service.formats.mission import node_lat_lon, trip_views
+from service.planning.frame import GeoFrame
 
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_NAV_LOITER_TIME = 19
@@ -51,11 +52,13 @@ class MissionItem:
     alt: float = 0.0
 
 
-def mission_items(body: dict[str, Any], parsed: ParsedRequest, fmt: str) -> tuple[list[MissionItem], tuple]:
+def mission_items(
+    body: dict[str, Any], instance: Instance, frame: GeoFrame, fmt: str
+) -> tuple[list[MissionItem], tuple]:
     """The mission items (home excluded) and the home position (lat, lon)."""
-    lat_lon = node_lat_lon(parsed, fmt)
-    altitude = float(parsed.altitude_m)
-    hover_height = float(parsed.instance.charger.hover_height_m)
+    lat_lon = node_lat_lon(instance, frame, fmt)
+    altitude = float(frame.altitude_m)
+    hover_height = float(instance.charger.hover_height_m)
     base_lat, base_lon = (float(v) for v in lat_lon[0])
     rel = MAV_FRAME_GLOBAL_RELATIVE_ALT
 
@@ -65,15 +68,13 @@ def mission_items(body: dict[str, Any], parsed: ParsedRequest, fmt: str) -> tupl
 
     items = [
         over(0, MAV_CMD_NAV_TAKEOFF),
-        MissionItem(
-            MAV_CMD_DO_CHANGE_SPEED, MAV_FRAME_MISSION, (1.0, float(parsed.instance.speed_mps), -1.0, 0.0)
-        ),
+        MissionItem(MAV_CMD_DO_CHANGE_SPEED, MAV_FRAME_MISSION, (1.0, float(instance.speed_mps), -1.0, 0.0)),
     ]
     views = trip_views(body)
     for view in views:
         items += [over(point) for point in view.points]
         last = view.index == len(views) - 1
-        if last and not parsed.instance.recharge_after_last_trip:
+        if last and not instance.recharge_after_last_trip:
             items.append(MissionItem(MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_MISSION, (0.0, 0.0, 0.0, 0.0)))
             continue
         hover_s = float(view.summary["hover_charge_s"])
@@ -84,10 +85,10 @@ def mission_items(body: dict[str, Any], parsed: ParsedRequest, fmt: str) -> tupl
     return items, (base_lat, base_lon)
 
 
-def to_plan(body: dict[str, Any], parsed: ParsedRequest) -> dict[str, Any]:
+def to_plan(body: dict[str, Any], instance: Instance, frame: GeoFrame) -> dict[str, Any]:
     """A QGroundControl plan file (fileType Plan, version 1; mission version 2)."""
-    items, (home_lat, home_lon) = mission_items(body, parsed, "plan")
-    speed = float(parsed.instance.speed_mps)
+    items, (home_lat, home_lon) = mission_items(body, instance, frame, "plan")
+    speed = float(instance.speed_mps)
     plan_items = []
     for seq, item in enumerate(items, start=1):
         params: list[float | None] = [*item.params, item.lat, item.lon, item.alt]
@@ -131,9 +132,9 @@ def _row(seq: int, current: int, frame: int, command: int, values) -> str:
     return "\t".join(cells)
 
 
-def to_wpl(body: dict[str, Any], parsed: ParsedRequest) -> str:
+def to_wpl(body: dict[str, Any], instance: Instance, frame: GeoFrame) -> str:
     """`QGC WPL 110`: row 0 is home (the base), then the mission items, tab-separated."""
-    items, (home_lat, home_lon) = mission_items(body, parsed, "wpl")
+    items, (home_lat, home_lon) = mission_items(body, instance, frame, "wpl")
     rows = [
         "QGC WPL 110",
         _row(0, 1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0, home_lat, home_lon, 0)),

@@ -1,0 +1,175 @@
+"""`decoding: auto`: how the learned planner spends a budget.
+
+Greedy first (one batched pass) and Clarke-Wright (~1 ms per 50 points) as a second
+start; when greedy is within `search_if_within` of it, the largest policy search the
+cost model says fits `search_share` of what is left (multistart over the 8 symmetric
+transforms, multistart without them, or sampling); then refinement from the best start
+to the deadline. Clarke-Wright + refinement answers instead (`fallback: true`, with the
+reason) when the predicted greedy time does not fit `max_greedy_share` of the budget,
+when the manifest says the model is behind Clarke-Wright on instances like this one
+(`policy_gap_limit_pct`; `OnnxPolicy.start_gap`), or when the budget fits greedy but no
+multistart search and greedy alone is behind.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Protocol
+
+from service.cancellation import cancelled
+from service.core.features import normalised_trip_range
+from service.core.instance import Instance
+from service.inference.decoding import DecodeContext, Decoded, Greedy, Multistart, Sampling
+from service.inference.onnx_policy import OnnxPolicy
+from service.inference.problems import RoutingBatch
+from service.planning.costs import CostModel
+from service.planning.options import PlanOptions
+from service.planning.outcome import Outcome, decoded_label, decoded_outcome, stage
+from service.solvers.clarke_wright import clarke_wright_trips
+from service.timing import TIMING, Budget
+
+
+class LearnedPlanner(Protocol):
+    """What auto needs of the learned planner (`service.planning.learned.LearnedPlanner`)."""
+
+    policy: OnnxPolicy
+    costs: CostModel
+
+    @property
+    def settings(self): ...
+
+    def batch_for(self, instance: Instance) -> RoutingBatch: ...
+
+    def fallback(self, instance: Instance, budget: Budget, refine_trips: bool, reason: str) -> Outcome: ...
+
+    def refined(self, instance: Instance, outcome: Outcome, budget: Budget) -> Outcome: ...
+
+
+def plan_auto(
+    planner: LearnedPlanner, instance: Instance, started: float, budget: Budget, options: PlanOptions
+) -> Outcome:
+    """Greedy, then the largest search that fits, then refine; Clarke-Wright joins as a candidate."""
+    refine = options.refine is not False
+    batch = planner.batch_for(instance)
+    available_ms = (budget.deadline - started) * 1000.0
+    reason = _classical_reason(planner, instance, batch, available_ms, refine)
+    if reason is not None:
+        return planner.fallback(instance, budget, refine, reason)
+    settings = planner.settings
+    context = DecodeContext(planner.policy, batch)
+    stages = []
+    t0 = time.perf_counter()
+    best = Greedy().decode(context, budget.deadline)
+    stages.append(stage("greedy", t0, instance, best.trips, best.mission_time_s))
+    outcome = decoded_outcome(best, batch)
+    classical_s, cw_trips = _classical_start(planner, instance, budget, stages)
+    # a policy search only pays when greedy is already close to the classical start
+    promising = best.mission_time_s <= classical_s * (1.0 + settings.search_if_within)
+    search_budget = budget.split(settings.search_share) if refine else budget
+    search = None
+    if not best.truncated and promising:
+        steps = _longest_rollout_steps(best, batch)
+        search = choose_search(planner, batch, search_budget.left_ms(), steps, options.seed)
+    if search is not None and not cancelled():
+        t0 = time.perf_counter()
+        found = search.decode(context, search_budget.deadline)
+        stages.append(stage(decoded_label(found), t0, instance, found.trips, found.mission_time_s))
+        if found.mission_time_s < best.mission_time_s:
+            best = found
+            outcome = decoded_outcome(best, batch)
+    if classical_s < best.mission_time_s:
+        outcome = Outcome(cw_trips, "clarke-wright", sectors=outcome.sectors)
+    outcome.stages = stages
+    return planner.refined(instance, outcome, budget) if refine else outcome
+
+
+def _classical_start(planner: LearnedPlanner, instance: Instance, budget: Budget, stages: list):
+    """Clarke-Wright's trips and mission time when it fits what is left (else inf, None)."""
+    predicted_ms = planner.costs.cw_ms(instance.n_points) * TIMING.prediction_safety
+    if not planner.settings.classical_candidate or predicted_ms >= budget.left_ms():
+        return math.inf, None
+    t0 = time.perf_counter()
+    trips = clarke_wright_trips(instance)
+    stages.append(stage("clarke-wright", t0, instance, trips))
+    return stages[-1].mission_time_s, trips
+
+
+def _classical_reason(
+    planner: LearnedPlanner, instance: Instance, batch: RoutingBatch, available_ms: float, refine: bool
+) -> str | None:
+    """Why auto answers classically for this instance and budget (None: the policy runs)."""
+    settings, limit = planner.settings, planner.settings.policy_gap_limit_pct
+    r_norm = normalised_trip_range(instance)
+    n = instance.n_points
+    overall = planner.policy.start_gap(n, r_norm) if limit is not None else None
+    if overall is not None and overall.gap_pct > limit:
+        return (
+            f"the model's gap to Clarke-Wright for instances like this one (n = {n}, "
+            f"R/s = {r_norm:.2f}) is {overall.gap_pct:+.1f} % (manifest: {overall.source}), above the "
+            f"{limit:+g} % that auto requires of a start"
+        )
+    greedy_ms = planner.costs.greedy_ms(batch.groups, batch.n_nodes) * TIMING.prediction_safety
+    greedy = planner.policy.start_gap(n, r_norm, "greedy") if limit is not None else None
+    search_ms = available_ms * (settings.search_share if refine else 1.0)
+    if (
+        greedy is not None
+        and greedy.gap_pct > limit
+        and greedy_ms + multistart_ms(planner, batch) > search_ms
+    ):
+        return (
+            f"the budget ({available_ms:.1f} ms to plan) fits greedy decoding but not a multistart search, "
+            f"and the model's greedy gap to Clarke-Wright for instances like this one is "
+            f"{greedy.gap_pct:+.1f} % (manifest: {greedy.source}), above the {limit:+g} % that auto "
+            f"requires of a start"
+        )
+    share = settings.max_greedy_share if refine else 1.0
+    if greedy_ms > available_ms * share:
+        return (
+            f"the budget ({available_ms:.1f} ms to plan) is below the policy's predicted greedy "
+            f"time ({greedy_ms:.1f} ms)"
+            + (f" / {share:g} (the rest is for refinement)" if share < 1.0 else "")
+        )
+    return None
+
+
+def multistart_ms(
+    planner: LearnedPlanner, batch: RoutingBatch, transforms: int = 1, rollout_steps: float | None = None
+) -> float:
+    """Predicted time (with the safety factor) of multistart over `transforms` symmetric
+    maps, for rollouts of `rollout_steps` steps (default: the cost model's greedy length)."""
+    costs = planner.costs
+    groups, nodes = batch.groups, batch.n_nodes
+    if rollout_steps is None:
+        rollout_steps = costs.steps_per_point * (nodes - 1)
+    steps = TIMING.search_rollout_steps_factor * rollout_steps + 2
+    rows = groups * transforms * (nodes - 1)
+    enc = costs.encoder_ms(groups * (transforms - 1), nodes) if transforms > 1 else 0.0
+    return TIMING.prediction_safety * (enc + steps * costs.step_ms(rows, nodes))
+
+
+def choose_search(
+    planner: LearnedPlanner, batch: RoutingBatch, budget_ms: float, steps: float, seed: int = 0
+):
+    """The largest search predicted (with the safety factor) to fit `budget_ms`, or None."""
+    costs, settings = planner.costs, planner.settings
+    groups, nodes = batch.groups, batch.n_nodes
+    if nodes - 1 >= 2:
+        for augment in (True, False):
+            if multistart_ms(planner, batch, 8 if augment else 1, steps) <= budget_ms:
+                return Multistart(augment=augment)
+    steps = TIMING.search_rollout_steps_factor * steps + 2
+    per_sample = TIMING.prediction_safety * steps * costs.step[1] * groups * nodes
+    fixed = TIMING.prediction_safety * steps * costs.step[0]
+    samples = int((budget_ms - fixed) / per_sample) if per_sample > 0 else 0
+    samples = min(samples, settings.max_samples)
+    if samples >= settings.min_samples:
+        return Sampling(samples=samples, seed=seed)
+    return None
+
+
+def _longest_rollout_steps(decoded: Decoded, batch: RoutingBatch) -> float:
+    """Steps the greedy rollout took (the longest problem's, for sector batches)."""
+    if batch.groups == 1:
+        return float(batch.instance.n_points + len(decoded.trips))
+    return float(batch.n_nodes - 1 + math.ceil(len(decoded.trips) / batch.groups) + 1)

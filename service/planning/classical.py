@@ -1,0 +1,56 @@
+"""The classical planner: Clarke-Wright savings, refined to the deadline (our search, then PyVRP).
+
+The one classical path: the learned planner answers with it outside the policy's range
+(a fallback), the API serves it when no model could be loaded (degraded mode) and when
+the learned planner fails, and benchmarks run it as "CW + refine".
+"""
+
+from __future__ import annotations
+
+import time
+
+from service.core.instance import Instance
+from service.planning.options import PlanOptions
+from service.planning.outcome import Outcome, stage
+from service.planning.result import CLASSICAL_MODEL, ModelInfo, PlanResult
+from service.solvers.clarke_wright import clarke_wright_trips
+from service.solvers.refine import refine
+from service.timing import TIMING, Budget
+
+
+class ClassicalPlanner:
+    """Clarke-Wright + refinement; `reason` is the fallback reason its answers carry (None: not a fallback)."""
+
+    def __init__(self, reason: str | None = "no learned model loaded", refine_method: str = "auto"):
+        self.reason = reason
+        self.refine_method = refine_method
+
+    @property
+    def model(self) -> ModelInfo:
+        return CLASSICAL_MODEL
+
+    def warm_up(self) -> None:
+        instance = Instance.build([0.0, 0.0], [[100.0, 0.0], [0.0, 100.0], [-100.0, 50.0]])
+        clarke_wright_trips(instance)
+
+    def outcome(self, instance: Instance, budget: Budget, refine_trips: bool, reason: str | None) -> Outcome:
+        """Clarke-Wright's trips (refined to `budget` when `refine_trips`), as a plan's outcome."""
+        t0 = time.perf_counter()
+        trips = clarke_wright_trips(instance)
+        found = Outcome(trips, "clarke-wright", fallback=reason is not None, fallback_reason=reason)
+        found.stages.append(stage("clarke-wright", t0, instance, trips))
+        if not refine_trips:
+            return found
+        patience_s = TIMING.refine_patience_s(instance.n_points)
+        return found.refine(instance, refine, budget, self.refine_method, patience_s)
+
+    def plan(
+        self, instance: Instance, options: PlanOptions, budget: Budget, reason: str | None = None
+    ) -> PlanResult:
+        started = time.perf_counter()
+        inner = budget.less_ms(TIMING.plan_reserve_ms(instance.n_points, budget.total_ms))
+        outcome = self.outcome(instance, inner, options.refine is not False, reason or self.reason)
+        return outcome.result(instance, started, budget, options.decoding, self.model, self._rescue(instance))
+
+    def _rescue(self, instance: Instance):
+        return lambda reason: self.outcome(instance, Budget.unlimited(), False, reason)
