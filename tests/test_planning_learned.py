@@ -184,7 +184,9 @@ def test_auto_skips_a_model_whose_manifest_says_it_is_behind_clarke_wright(plann
     )
     behind = strict.plan(instance, PlanOptions(), budget(300.0))
     check(instance, behind)
-    assert behind.decoding.fallback and "+4.0 %" in behind.decoding.fallback_reason
+    # a choice, not a fallback: the model could be used, the manifest says Clarke-Wright is better
+    assert not behind.decoding.fallback and behind.decoding.strategy.startswith("clarke-wright")
+    assert "+4.0 %" in behind.decoding.reason
     greedy = strict.plan(instance, PlanOptions(decoding="greedy"), budget(300.0))
     assert greedy.decoding.strategy == "greedy"  # explicit strategies still use the model
     monkeypatch.setitem(
@@ -193,7 +195,7 @@ def test_auto_skips_a_model_whose_manifest_says_it_is_behind_clarke_wright(plann
     # 1 s: a multistart search fits whatever this machine's calibrated costs (at 300 ms it
     # did not always on a 2 GHz core, and greedy alone at +3 % is behind: the other gate)
     ahead = strict.plan(instance, PlanOptions(), budget(1000.0))
-    assert ahead.decoding.stages[0].name == "greedy", ahead.decoding.fallback_reason
+    assert ahead.decoding.stages[0].name == "greedy", ahead.decoding.reason
 
 
 def test_auto_skips_greedy_alone_when_its_gap_is_behind_and_no_search_fits(planner, monkeypatch):
@@ -206,8 +208,8 @@ def test_auto_skips_greedy_alone_when_its_gap_is_behind_and_no_search_fits(plann
     )
     small = strict.plan(instance, PlanOptions(), budget(12.0))  # fits greedy, not multistart on top
     check(instance, small)
-    assert small.decoding.fallback and "greedy gap to Clarke-Wright" in small.decoding.fallback_reason
-    assert "+9.0 %" in small.decoding.fallback_reason
+    assert not small.decoding.fallback and "greedy gap to Clarke-Wright" in small.decoding.reason
+    assert "+9.0 %" in small.decoding.reason
     large = strict.plan(instance, PlanOptions(), budget(2000.0))
     check(instance, large)
     assert not large.decoding.fallback and large.decoding.stages[0].name == "greedy"
@@ -238,8 +240,8 @@ def test_auto_gates_the_model_on_the_held_out_set_in_the_requests_range(planner,
     sets[1]["range_norm_max"] = range_norm / 1.2  # the request now lies only in the trainer's span
     fallback = strict.plan(instance, PlanOptions(), budget(300.0))
     check(instance, fallback)
-    reason = fallback.decoding.fallback_reason
-    assert fallback.decoding.fallback and "+0.5 %" in reason and "held-out set `trainer`" in reason
+    reason = fallback.decoding.reason
+    assert not fallback.decoding.fallback and "+0.5 %" in reason and "held-out set `trainer`" in reason
 
 
 def test_what_is_loaded_can_be_frozen_out_of_the_collectors_reach(planner):
@@ -252,3 +254,22 @@ def test_what_is_loaded_can_be_frozen_out_of_the_collectors_reach(planner):
     assert planner.warmed_up
     freeze_loaded_objects()
     assert gc.get_freeze_count() > 0
+
+
+def test_a_strategy_the_budget_cannot_fit_is_never_worse_than_greedy(planner):
+    """Anytime: multistart over 8 symmetries at n = 150 does not fit 80 ms; greedy runs first
+    and the answer is the better complete route of the two, with the reason."""
+    instance = uniform_instance(150, 31)
+    alone = planner.plan(instance, PlanOptions(decoding="greedy"), budget(5000.0))
+    cut = planner.plan(instance, PlanOptions(decoding="multistart", augment=True), budget(80.0))
+    check(instance, cut)
+    assert mission_time_s(instance, cut.route) <= mission_time_s(instance, alone.route) + 1e-6
+    assert [s.name.split(":")[0] for s in cut.decoding.stages][:1] == ["greedy"]
+    assert "does not fit multistart" in cut.decoding.reason
+
+
+def test_a_strategy_that_fits_runs_alone(planner):
+    instance = uniform_instance(30, 32)
+    result = planner.plan(instance, PlanOptions(decoding="sample", samples=8), budget(5000.0))
+    assert [s.name for s in result.decoding.stages] == ["sample:8"]
+    assert result.decoding.reason is None

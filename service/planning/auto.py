@@ -4,11 +4,15 @@ Greedy first (one batched pass) and Clarke-Wright (~1 ms per 50 points) as a sec
 start; when greedy is within `search_if_within` of it, the largest policy search the
 cost model says fits `search_share` of what is left (multistart over the 8 symmetric
 transforms, multistart without them, or sampling); then refinement from the best start
-to the deadline. Clarke-Wright + refinement answers instead (`fallback: true`, with the
-reason) when the predicted greedy time does not fit `max_greedy_share` of the budget,
-when the manifest says the model is behind Clarke-Wright on instances like this one
-(`policy_gap_limit_pct`; `OnnxPolicy.start_gap`), or when the budget fits greedy but no
-multistart search and greedy alone is behind.
+to the deadline. Clarke-Wright + refinement answers instead:
+
+- as a fallback (`fallback: true`, the model could not be used) when the predicted greedy
+  time does not fit `max_greedy_share` of the budget;
+- as a choice (`fallback: false`, `reason` says why) when the manifest's held-out figures
+  say the model is behind Clarke-Wright on instances like this one
+  (`policy_gap_limit_pct`; `OnnxPolicy.start_gap`), or the budget fits greedy but no
+  multistart search and greedy alone is behind; and when Clarke-Wright's start turns out
+  shorter than the policy's best.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from typing import Protocol
 from service.cancellation import cancelled
 from service.core.features import normalised_trip_range
 from service.core.instance import Instance
-from service.inference.decoding import DecodeContext, Decoded, Greedy, Multistart, Sampling
+from service.inference.decoding import BeamSearch, DecodeContext, Decoded, Greedy, Multistart, Sampling
 from service.inference.onnx_policy import OnnxPolicy
 from service.inference.problems import RoutingBatch
 from service.planning.costs import CostModel
@@ -43,6 +47,10 @@ class LearnedPlanner(Protocol):
 
     def fallback(self, instance: Instance, budget: Budget, refine_trips: bool, reason: str) -> Outcome: ...
 
+    def classical_choice(
+        self, instance: Instance, budget: Budget, refine_trips: bool, reason: str
+    ) -> Outcome: ...
+
     def refined(self, instance: Instance, outcome: Outcome, budget: Budget) -> Outcome: ...
 
 
@@ -53,7 +61,10 @@ def plan_auto(
     refine = options.refine is not False
     batch = planner.batch_for(instance)
     available_ms = (budget.deadline - started) * 1000.0
-    reason = _classical_reason(planner, instance, batch, available_ms, refine)
+    reason = _classical_is_better(planner, instance, batch, available_ms, refine)
+    if reason is not None:
+        return planner.classical_choice(instance, budget, refine, reason)
+    reason = _greedy_does_not_fit(planner, batch, available_ms, refine)
     if reason is not None:
         return planner.fallback(instance, budget, refine, reason)
     settings = planner.settings
@@ -79,7 +90,11 @@ def plan_auto(
             best = found
             outcome = decoded_outcome(best, batch)
     if classical_s < best.mission_time_s:
-        outcome = Outcome(cw_trips, "clarke-wright", sectors=outcome.sectors)
+        reason = (
+            f"Clarke-Wright's start ({classical_s:.1f} s) was shorter than the policy's best "
+            f"({best.mission_time_s:.1f} s, {decoded_label(best)})"
+        )
+        outcome = Outcome(cw_trips, "clarke-wright", sectors=outcome.sectors, reason=reason)
     outcome.stages = stages
     return planner.refined(instance, outcome, budget) if refine else outcome
 
@@ -95,14 +110,31 @@ def _classical_start(planner: LearnedPlanner, instance: Instance, budget: Budget
     return stages[-1].mission_time_s, trips
 
 
-def _classical_reason(
+def _greedy_does_not_fit(
+    planner: LearnedPlanner, batch: RoutingBatch, available_ms: float, refine: bool
+) -> str | None:
+    """Why the model cannot be used in this budget (None: greedy fits)."""
+    greedy_ms = planner.costs.greedy_ms(batch.groups, batch.n_nodes) * TIMING.prediction_safety
+    share = planner.settings.max_greedy_share if refine else 1.0
+    if greedy_ms <= available_ms * share:
+        return None
+    return (
+        f"the budget ({available_ms:.1f} ms to plan) is below the policy's predicted greedy "
+        f"time ({greedy_ms:.1f} ms)" + (f" / {share:g} (the rest is for refinement)" if share < 1.0 else "")
+    )
+
+
+def _classical_is_better(
     planner: LearnedPlanner, instance: Instance, batch: RoutingBatch, available_ms: float, refine: bool
 ) -> str | None:
-    """Why auto answers classically for this instance and budget (None: the policy runs)."""
+    """Why the manifest's held-out figures say Clarke-Wright is the better start for instances
+    like this one in this budget (None: the policy's start is worth trying)."""
     settings, limit = planner.settings, planner.settings.policy_gap_limit_pct
+    if limit is None:
+        return None
     r_norm = normalised_trip_range(instance)
     n = instance.n_points
-    overall = planner.policy.start_gap(n, r_norm) if limit is not None else None
+    overall = planner.policy.start_gap(n, r_norm)
     if overall is not None and overall.gap_pct > limit:
         return (
             f"the model's gap to Clarke-Wright for instances like this one (n = {n}, "
@@ -110,7 +142,7 @@ def _classical_reason(
             f"{limit:+g} % that auto requires of a start"
         )
     greedy_ms = planner.costs.greedy_ms(batch.groups, batch.n_nodes) * TIMING.prediction_safety
-    greedy = planner.policy.start_gap(n, r_norm, "greedy") if limit is not None else None
+    greedy = planner.policy.start_gap(n, r_norm, "greedy")
     search_ms = available_ms * (settings.search_share if refine else 1.0)
     if (
         greedy is not None
@@ -122,13 +154,6 @@ def _classical_reason(
             f"and the model's greedy gap to Clarke-Wright for instances like this one is "
             f"{greedy.gap_pct:+.1f} % (manifest: {greedy.source}), above the {limit:+g} % that auto "
             f"requires of a start"
-        )
-    share = settings.max_greedy_share if refine else 1.0
-    if greedy_ms > available_ms * share:
-        return (
-            f"the budget ({available_ms:.1f} ms to plan) is below the policy's predicted greedy "
-            f"time ({greedy_ms:.1f} ms)"
-            + (f" / {share:g} (the rest is for refinement)" if share < 1.0 else "")
         )
     return None
 
@@ -146,6 +171,27 @@ def multistart_ms(
     rows = groups * transforms * (nodes - 1)
     enc = costs.encoder_ms(groups * (transforms - 1), nodes) if transforms > 1 else 0.0
     return TIMING.prediction_safety * (enc + steps * costs.step_ms(rows, nodes))
+
+
+def predicted_ms(planner: LearnedPlanner, batch: RoutingBatch, strategy) -> float:
+    """Predicted time (with the safety factor) of one explicit strategy on `batch`."""
+    costs, nodes, groups = planner.costs, batch.n_nodes, batch.groups
+    greedy_steps = costs.steps_per_point * (nodes - 1) + 2
+    if isinstance(strategy, Greedy):
+        return TIMING.prediction_safety * costs.greedy_ms(groups, nodes)
+    if isinstance(strategy, Multistart):
+        return multistart_ms(planner, batch, strategy.transforms)
+    steps = TIMING.search_rollout_steps_factor * greedy_steps
+    if isinstance(strategy, Sampling):
+        rows = groups * strategy.samples
+        return TIMING.prediction_safety * (
+            costs.encoder_ms(groups, nodes) + steps * costs.step_ms(rows, nodes)
+        )
+    if isinstance(strategy, BeamSearch):
+        rows = groups * strategy.beam_width
+        step_ms = costs.step_ms(rows, nodes) * costs.beam_factor
+        return TIMING.prediction_safety * (costs.encoder_ms(groups, nodes) + steps * step_ms)
+    raise TypeError(f"no prediction for {strategy!r}")
 
 
 def choose_search(

@@ -33,11 +33,23 @@ class ClassicalPlanner:
         instance = Instance.build([0.0, 0.0], [[100.0, 0.0], [0.0, 100.0], [-100.0, 50.0]])
         clarke_wright_trips(instance)
 
-    def outcome(self, instance: Instance, budget: Budget, refine_trips: bool, reason: str | None) -> Outcome:
-        """Clarke-Wright's trips (refined to `budget` when `refine_trips`), as a plan's outcome."""
+    def outcome(
+        self,
+        instance: Instance,
+        budget: Budget,
+        refine_trips: bool,
+        reason: str | None,
+        fallback: bool = True,
+    ) -> Outcome:
+        """Clarke-Wright's trips (refined to `budget` when `refine_trips`), as a plan's outcome:
+        a fallback with `reason` (the model could not be used), or with `fallback` false a choice
+        whose `reason` says why."""
         t0 = time.perf_counter()
         trips = clarke_wright_trips(instance)
-        found = Outcome(trips, "clarke-wright", fallback=reason is not None, fallback_reason=reason)
+        if fallback:
+            found = Outcome(trips, "clarke-wright", fallback=reason is not None, fallback_reason=reason)
+        else:
+            found = Outcome(trips, "clarke-wright", reason=reason)
         found.stages.append(stage("clarke-wright", t0, instance, trips))
         if not refine_trips:
             return found

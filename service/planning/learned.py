@@ -35,7 +35,7 @@ from service.inference.decoding import (
 )
 from service.inference.onnx_policy import OnnxPolicy
 from service.inference.problems import RoutingBatch
-from service.planning.auto import plan_auto
+from service.planning.auto import plan_auto, predicted_ms
 from service.planning.classical import ClassicalPlanner
 from service.planning.costs import CostModel, calibrate
 from service.planning.options import PlanOptions
@@ -167,11 +167,19 @@ class LearnedPlanner:
         """The classical planner's outcome, marked as a fallback with `reason`."""
         return self.classical.outcome(instance, budget, refine_trips, reason)
 
+    def classical_choice(
+        self, instance: Instance, budget: Budget, refine_trips: bool, reason: str
+    ) -> Outcome:
+        """The classical planner's outcome, chosen over the model's for `reason` (not a fallback)."""
+        return self.classical.outcome(instance, budget, refine_trips, reason, fallback=False)
+
     def refined(self, instance: Instance, outcome: Outcome, budget: Budget) -> Outcome:
         patience_s = TIMING.refine_patience_s(instance.n_points)
         return outcome.refine(instance, refine, budget, self.settings.refine_method, patience_s)
 
     def _explicit(self, instance: Instance, options: PlanOptions, budget: Budget) -> Outcome:
+        """The requested strategy alone; anytime: when the cost model says it does not fit the
+        budget, greedy runs first and the better complete route of the two is the answer."""
         strategy = strategy_for(
             options.decoding,
             samples=options.samples,
@@ -179,13 +187,33 @@ class LearnedPlanner:
             augment=options.augment,
             seed=options.seed,
         )
-        t0 = time.perf_counter()
         context = DecodeContext(self.policy, self.batch_for(instance))
-        decoded = strategy.decode(context, budget.deadline)
+        stages: list = []
+        greedy_first = None
+        needed_ms = predicted_ms(self, context.batch, strategy)
+        if not isinstance(strategy, Greedy) and not budget.unbounded and needed_ms > budget.left_ms():
+            greedy_first = self._decode(instance, context, Greedy(), budget, stages)
+        decoded = self._decode(instance, context, strategy, budget, stages)
         outcome = decoded_outcome(decoded, context.batch)
-        outcome.stages.append(
-            stage(decoded_label(decoded), t0, instance, decoded.trips, decoded.mission_time_s)
-        )
+        if greedy_first is not None:
+            outcome.reason = (
+                f"the budget ({budget.total_ms:g} ms) does not fit {decoded_label(decoded)} (predicted "
+                f"{needed_ms:.0f} ms): greedy ran first"
+            )
+            if greedy_first.mission_time_s < decoded.mission_time_s:
+                outcome = decoded_outcome(greedy_first, context.batch)
+                outcome.truncated = True
+                outcome.reason = (
+                    f"the budget ({budget.total_ms:g} ms) does not fit {decoded_label(decoded)} (predicted "
+                    f"{needed_ms:.0f} ms): greedy's route, better than the cut-short {strategy.name}"
+                )
+        outcome.stages = stages
         if options.refine:
             outcome = self.refined(instance, outcome, budget)
         return outcome
+
+    def _decode(self, instance: Instance, context: DecodeContext, strategy, budget: Budget, stages: list):
+        t0 = time.perf_counter()
+        decoded = strategy.decode(context, budget.deadline)
+        stages.append(stage(decoded_label(decoded), t0, instance, decoded.trips, decoded.mission_time_s))
+        return decoded

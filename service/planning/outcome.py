@@ -34,6 +34,7 @@ class Outcome:
     fallback: bool = False
     fallback_reason: str | None = None
     sectors: int | None = None
+    reason: str | None = None  # why this route was chosen, when not the obvious answer
     stages: list[Stage] = field(default_factory=list)
 
     def refine(
@@ -74,6 +75,7 @@ class Outcome:
             truncated=outcome.truncated,
             stages=tuple(outcome.stages),
             sectors=outcome.sectors,
+            reason=outcome.reason,
         )
         return PlanResult(route, report, CLASSICAL_MODEL if outcome.fallback else model)
 

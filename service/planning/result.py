@@ -38,7 +38,9 @@ class DecodingReport:
     """How the route was found: the response's `decoding` object.
 
     `strategy` names what produced the route ("+refine" when refined); `fallback` is true
-    only when the learned model could not be used, and `fallback_reason` says why.
+    only when the learned model could not be used, and `fallback_reason` says why;
+    `reason` explains a choice that is not the obvious answer (the classical start chosen
+    by auto, greedy's route answering a strategy the budget could not fit).
     """
 
     strategy: str
@@ -52,6 +54,7 @@ class DecodingReport:
     truncated: bool = False
     stages: tuple[Stage, ...] = ()
     sectors: int | None = None
+    reason: str | None = None  # why this route was chosen when it is not the obvious answer
 
     def with_budget(self, budget_ms: float | None) -> DecodingReport:
         return replace(self, budget_ms=budget_ms)
@@ -72,6 +75,8 @@ class DecodingReport:
             body["stages"] = [stage.to_dict() for stage in self.stages]
         if self.sectors is not None:
             body["sectors"] = self.sectors
+        if self.reason is not None:
+            body["reason"] = self.reason
         return body
 
 
