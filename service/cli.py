@@ -25,9 +25,14 @@ def _format_error(err: Exception) -> str:
     return f"invalid request: {err}"
 
 
+# What a solver needs beyond the core install, for the message when it is missing.
+SOLVER_EXTRAS = {"model": "serve", "pyvrp": "serve", "ortools": "bench"}
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
+    from service.api.solve import ModelNotServedError
     from service.core.instance import InstanceError
     from service.inference.onnx_policy import ModelLoadError
 
@@ -52,7 +57,18 @@ def cmd_solve(args: argparse.Namespace) -> int:
     except (OSError, json.JSONDecodeError, ValidationError, InstanceError, ValueError) as err:
         print(_format_error(err).replace("\n", " "), file=sys.stderr)
         return 2
+    except ImportError as err:
+        extra = SOLVER_EXTRAS.get(args.solver, "serve")
+        print(
+            f"uav-route solve --solver {args.solver} needs the {extra!r} install "
+            f"(pip install -e '.[{extra}]'): {err}",
+            file=sys.stderr,
+        )
+        return 2
     except ModelLoadError as err:
+        print(f"cannot use the model: {err}", file=sys.stderr)
+        return 3
+    except ModelNotServedError as err:
         print(f"cannot use the model: {err}", file=sys.stderr)
         return 3
     sys.stdout.write(content if content.endswith("\n") else content + "\n")

@@ -19,6 +19,18 @@ DEFAULT_MODEL_DIR = Path(__file__).resolve().parents[2] / "checkpoints"
 DEFAULT_BUDGET_MS = 200.0  # the server's default (service.api.settings.Settings.default_budget_ms)
 
 
+class ModelNotServedError(RuntimeError):
+    """An explicit decoding was asked for, and the model could not answer (`reason` says why)."""
+
+    def __init__(self, decoding: str, reason: str | None):
+        self.decoding = decoding
+        self.reason = reason or "the planner fell back to Clarke-Wright"
+        super().__init__(
+            f"decoding={decoding} needs the learned model, which cannot serve this request: {self.reason}. "
+            "Use --decoding auto to accept the classical fallback, or --solver cw."
+        )
+
+
 def default_model_dir() -> Path:
     return Path(os.environ.get("UAV_ROUTE_MODEL_DIR") or DEFAULT_MODEL_DIR)
 
@@ -59,7 +71,9 @@ def solve_with_model(
 ) -> dict[str, Any]:
     """Plan `payload` with the model; flags given here override the request's own fields.
 
-    Raises pydantic.ValidationError / InstanceError for a bad request, ModelLoadError for a bad model.
+    Raises pydantic.ValidationError / InstanceError for a bad request, ModelLoadError for a bad model,
+    ModelNotServedError when an explicit decoding (not `auto`) was asked and the classical fallback
+    answered instead of the model (e.g. fewer task points than the policy was trained on).
     """
     from service.planning.learned import LearnedPlanner
 
@@ -73,6 +87,8 @@ def solve_with_model(
         planner.warm_up()  # the cost model `auto` plans with is measured on this process
     budget_ms = request.latency_budget_ms if request.latency_budget_ms is not None else DEFAULT_BUDGET_MS
     result = planner.plan(parsed.instance, parsed.options, Budget.start(budget_ms))
+    if result.decoding.fallback and request.decoding != "auto":
+        raise ModelNotServedError(request.decoding, result.decoding.fallback_reason)
     evaluation = evaluate_route(parsed.instance, result.route)
     return build_response(
         parsed.instance, parsed.frame, evaluation, result.decoding.to_dict(), result.model.to_dict()
