@@ -19,9 +19,9 @@ import copy
 
 import torch
 
-from model_export.model import AttentionPolicy
 from model_export.rollout import PolicyRollout
-from model_export.train import TrainConfig, reference_set, validation_gaps
+from model_export.selection import HeldOutSet, figure_table, held_out_figures
+from model_export.train import TrainConfig, policy_of_state, reference_set, validation_gaps
 
 CPU = torch.device("cpu")
 
@@ -38,14 +38,6 @@ def average_weights(states: list[dict]) -> dict[str, torch.Tensor]:
         else:
             averaged[name] = tensor.clone()
     return averaged
-
-
-def policy_of_state(state: dict) -> AttentionPolicy:
-    """The policy (eval mode) of a trainer checkpoint's state dict."""
-    cfg = TrainConfig.from_dict(state["config"])
-    policy = AttentionPolicy(cfg.policy)
-    policy.load_state_dict(state["policy"])
-    return policy.eval()
 
 
 def averaged_checkpoint(states: list[dict]) -> dict:
@@ -90,8 +82,6 @@ def main(argv: list[str] | None = None) -> int:
     torch.save(averaged, args.out)
     print(f"{args.out}: mean of epochs {averaged['averaged_epochs']}; validation {averaged['history'][-1]}")
     if args.holdout_seed is not None:
-        from model_export.selection import HeldOutSet, figure_table, held_out_figures
-
         cfg = TrainConfig.from_dict(averaged["config"])
         sizes = tuple(int(n) for n in args.holdout_sizes.split(",")) if args.holdout_sizes else cfg.val_sizes
         others = [(p, torch.load(p, map_location="cpu", weights_only=False)) for p in args.compare]

@@ -21,11 +21,10 @@ import argparse
 import numpy as np
 import torch
 
-from model_export.average import policy_of_state
 from model_export.data import validation_set
 from model_export.env import RoutingEnv
 from model_export.rollout import PolicyRollout
-from model_export.train import _tensor
+from model_export.train import _tensor, policy_of_state
 
 
 def rank_correlation(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -5,15 +5,15 @@ multistart (every first point) gaps to Clarke-Wright, in %:
 
 - `trainer`: the trainer's distribution (layouts, base placements, trip ranges from "many
   short trips" to "nearly one tour"), seed 4242, n = 20/50/100/150;
-- `map`: the benchmark's map, a 7 km square flown by the default UAV (R = 20.19 km, so
-  r = 2.88 / s with s the farthest point in sides: mostly 2-6.5, 2.05-8.27 over the set),
-  seed 4343, n = 20/50/100/150/200, the range where the issue's measure (uniform points,
-  paper preset) lies.
+- `map`: the benchmark's map, a `MAP_SIDE_M` = 7 km square flown by the default UAV
+  (R = 20.19 km, so r = 2.88 / s with s the farthest point in sides: mostly 2-6.5,
+  2.05-8.27 over the set), seed 4343, n = 20/50/100/150/200, the sizes at which the
+  benchmark compares the policy.
 
-Each set has 8 instances per size x layout x base placement (4 until session 12, when
-two more epochs in a weight mean moved a score by more than the margin between
-versions). No training run validates on either seed, so neither was selected on. The
-lowest score wins; ties keep the first checkpoint (the incumbent):
+Each set has 8 instances per size x layout x base placement (`--per-cell`; how the rule
+came to be: benchmarks/results/policy_selection/README.md). No training run validates on
+either seed, so neither was selected on. The lowest score wins; ties keep the first
+checkpoint (the incumbent):
 
     uav-route select checkpoints/policy/trainer_state.pt candidates/x/trainer_state.pt
 
@@ -34,17 +34,24 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from benchmarks.instances import SIDE_M as MAP_SIDE_M
-from model_export.average import policy_of_state
 from model_export.rollout import PolicyRollout
-from model_export.train import reference_set, validation_gaps, validation_score
+from model_export.train import policy_of_state, reference_set, validation_gaps, validation_score
 from service.core.uav import UavParams
 
 CPU = torch.device("cpu")
 
+# The side of the benchmark's square map (benchmarks/instances.py `SIDE_M`, which the trainer
+# does not import; tests/test_selection.py holds the two equal). The `map` set draws its
+# trip ranges as the default UAV's R in sides of this map, so that its normalised ranges
+# R/s are the benchmark's.
+MAP_SIDE_M = 7000.0
+
 
 @dataclass(frozen=True)
 class HeldOutSet:
+    """A seeded held-out set of the rule: its sizes and, for a fixed map, the trip range in
+    map sides."""
+
     name: str
     seed: int
     sizes: tuple[int, ...]

@@ -164,6 +164,14 @@ class TrainConfig:
         return json.loads(json.dumps(asdict(self)))
 
 
+def policy_of_state(state: dict) -> AttentionPolicy:
+    """The policy (eval mode) of a trainer checkpoint's state dict (`Trainer.state_dict`)."""
+    cfg = TrainConfig.from_dict(state["config"])
+    policy = AttentionPolicy(cfg.policy)
+    policy.load_state_dict(state["policy"])
+    return policy.eval()
+
+
 def _tensor(batch: InstanceBatch, device) -> tuple[torch.Tensor, torch.Tensor]:
     return (
         torch.tensor(batch.coords, dtype=torch.float32, device=device),

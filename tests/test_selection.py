@@ -8,7 +8,7 @@ torch = pytest.importorskip("torch")
 from train_support import tiny_config  # noqa: E402
 
 from model_export.data import sample_instances, validation_set  # noqa: E402
-from model_export.selection import RULE  # noqa: E402
+from model_export.selection import MAP_SIDE_M, RULE  # noqa: E402
 from model_export.selection import main as select_main  # noqa: E402
 from model_export.train import Trainer  # noqa: E402
 
@@ -26,6 +26,11 @@ def test_a_map_range_is_the_same_range_in_metres_for_every_instance():
     s_sides = np.linalg.norm(points - base[:, None, :], axis=-1).max(axis=1)
     np.testing.assert_allclose(batch.range_norm * s_sides * side_m, range_m)
     assert np.all((batch.range_norm >= range_m / side_m / np.sqrt(2)) & (batch.range_norm < 4.0))
+
+
+def test_the_map_set_is_drawn_on_the_benchmarks_map():
+    benchmarks = pytest.importorskip("benchmarks.instances")  # the trainer does not import it
+    assert MAP_SIDE_M == benchmarks.SIDE_M == 7000.0
 
 
 def test_the_rule_sets_are_seeded_and_the_map_set_stays_in_the_benchmark_range():
@@ -56,8 +61,8 @@ def test_select_prints_both_sets_and_keeps_the_incumbent_on_a_tie(tmp_path, caps
 def test_select_records_the_exported_checkpoints_held_out_figures_in_its_manifest(tmp_path, capsys):
     import json
 
-    from model_export.average import policy_of_state
     from model_export.export import export_policy
+    from model_export.train import policy_of_state
 
     Trainer(tiny_config(tmp_path / "run")).run()
     last = tmp_path / "run" / "last.pt"
