@@ -2,18 +2,21 @@
 
 Suites set the defaults; every flag overrides its part:
 
-- `tables` (default): n = 20, 50, 100, 150, 200, all four sets, presets paper and
-  limited, every method, auto/OR-Tools/PyVRP at 10/50/200/1000 ms, OR-Tools and PyVRP
-  also at 10 s on the first instances of each cell;
-- `large` (issue 9): n = 500, 1000, uniform and clustered, greedy, auto and PyVRP at
-  100 and 300 ms, Clarke-Wright with and without our local search;
-- `quick`: n = 20 and 50, one instance per cell, budgets 10 and 50 ms, no 10 s runs;
-- `policy` (issue 3): the policy alone (greedy, multistart over the 8 symmetries) against
-  PyVRP with 10 s and Clarke-Wright on uniform instances, base at the centre, paper preset,
-  n = 20 to 200.
+- `tables` (default): route quality against wall time at the paper's sizes: n = 20, 50, 100,
+  150, 200, all four sets, presets paper and limited, every method, auto/OR-Tools/PyVRP at
+  10/50/200/1000 ms, OR-Tools and PyVRP also at 10 s on the first instances of each cell;
+- `large`: the same for large missions: n = 500, 1000, uniform and clustered, greedy, auto
+  and PyVRP at 100 and 300 ms, Clarke-Wright with and without our local search;
+- `quick`: a smoke run of `tables`: n = 20 and 50, one instance per cell, budgets 10 and
+  50 ms, no 10 s runs;
+- `policy`: the learned policy on its own (greedy, multistart over the 8 symmetries) against
+  PyVRP with 10 s and Clarke-Wright, on uniform instances with the base at the centre, paper
+  preset, n = 20 to 200.
 
 Writes raw.csv (one row per method and instance), summary.csv, results.md and one
-gap-against-latency PNG per size into --out (default benchmarks/results/<suite>).
+gap-against-latency PNG per size into --out (default: a new folder
+bench-results/<suite>-<UTC time>/, which git ignores; the committed results behind
+BENCHMARKS.md are written by benchmarks/run_full.sh, which names benchmarks/results/<suite>).
 """
 
 from __future__ import annotations
@@ -111,7 +114,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--threads", type=int, default=1, help="inference threads (1: every method on one core)"
     )
-    parser.add_argument("--out", default=None, help="output directory (default benchmarks/results/<suite>)")
+    parser.add_argument(
+        "--out", default=None, help="output directory (default: a new bench-results/<suite>-<UTC time>/)"
+    )
     parser.add_argument("--no-plots", action="store_true")
 
 
@@ -126,8 +131,24 @@ def resolve(args: argparse.Namespace) -> dict:
             config[key] = getattr(args, key)
         elif key == "instances_above_100" and args.instances is not None:
             config[key] = min(config[key], args.instances)
-    config["out"] = Path(args.out or f"benchmarks/results/{suite}")
+    config["out"] = Path(args.out) if args.out else fresh_output_dir(suite)
     return config
+
+
+OUTPUT_ROOT = Path("bench-results")  # git-ignored
+
+
+def fresh_output_dir(suite: str, root: Path = OUTPUT_ROOT) -> Path:
+    """A folder for this run that no earlier run wrote: root/<suite>-<UTC time>[-k]/ (created)."""
+    stamp = f"{datetime.datetime.now(datetime.timezone.utc):%Y%m%d-%H%M%S}"
+    for k in range(1000):
+        path = root / (f"{suite}-{stamp}" + (f"-{k}" if k else ""))
+        try:
+            path.mkdir(parents=True)
+        except FileExistsError:
+            continue
+        return path
+    raise RuntimeError(f"no free output folder under {root}")
 
 
 def machine_description() -> str:

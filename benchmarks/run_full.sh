@@ -4,8 +4,9 @@ set -e
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 mkdir -p benchmarks/results && lscpu > benchmarks/results/lscpu.txt
-$PY -m benchmarks --suite tables "$@"
-$PY -m benchmarks --suite large "$@"
-$PY -m benchmarks --suite policy "$@"
-$PY benchmarks/load.py
+# `uav-route bench` writes into a fresh bench-results/ folder unless told: name the committed ones.
+$PY -m benchmarks --suite tables --out benchmarks/results/tables "$@"
+$PY -m benchmarks --suite large --out benchmarks/results/large "$@"
+$PY -m benchmarks --suite policy --out benchmarks/results/policy "$@"
+$PY benchmarks/load.py --out benchmarks/results/load
 $PY -m benchmarks.writeup

@@ -251,15 +251,16 @@ def build(results: Path, notes: Path | None) -> str:
         "## Reproduce",
         "",
         "```sh",
-        "uav-route bench                       # suite `tables`: n = 20..200 -> benchmarks/results/tables/",
-        "uav-route bench --suite large         # issue 9: n = 500, 1000 -> benchmarks/results/large/",
-        "uav-route bench --suite policy        # issue 3: the policy alone vs PyVRP 10 s -> benchmarks/results/policy/",
-        "python benchmarks/load.py             # HTTP load -> benchmarks/results/load/",
-        "python -m benchmarks.writeup          # this file",
+        "uav-route bench --out benchmarks/results/tables                 # n = 20..200, every method",
+        "uav-route bench --suite large --out benchmarks/results/large    # n = 500, 1000",
+        "uav-route bench --suite policy --out benchmarks/results/policy  # the policy alone vs PyVRP 10 s",
+        "python benchmarks/load.py --out benchmarks/results/load         # HTTP load",
+        "python -m benchmarks.writeup                                    # this file",
         "uav-route bench --quick               # a smoke run in about a minute",
         "```",
         "",
-        "`benchmarks/run_full.sh` runs the first five in order.",
+        "`benchmarks/run_full.sh` runs the first five in order. Without `--out`, `uav-route bench` "
+        "writes into a new `bench-results/<suite>-<UTC time>/` folder (git-ignored).",
         "",
         "## Setting",
         "",
@@ -311,8 +312,8 @@ def build(results: Path, notes: Path | None) -> str:
         parts += ["Machine (`lscpu`, recorded with the run):", "", "```", *picked, "```", ""]
     for suite, title in (
         ("tables", "n = 20 to 200 (the paper's sizes)"),
-        ("large", "Large missions, n = 500 and 1000 (issue 9)"),
-        ("policy", "The policy alone against PyVRP with 10 s (issue 3)"),
+        ("large", "Large missions, n = 500 and 1000"),
+        ("policy", "The policy alone against PyVRP with 10 s"),
     ):
         path = results / suite / "results.md"
         if not path.is_file():

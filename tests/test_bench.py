@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +16,8 @@ from benchmarks.instances import SETS, make_instance
 from benchmarks.methods import Method, Outcome, Runner, build_methods
 from benchmarks.plot import pareto_front
 from service.core.evaluate import evaluate_route
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def tiny_instances():
@@ -275,3 +279,33 @@ def test_policy_history_rows_every_kept_version_against_the_current_reference(tm
     multistart = out.split("| greedy |")[0]
     assert "| 1.11 | +1.00 % |\n| 1.10 | +2.00 % |\n| 1.2 | +4.00 % |\n| cw | +3.00 % |" in multistart
     assert "| 1.11 | +10.00 % |\n| 1.10 | +15.00 % |\n| 1.2 | +20.00 % |" in out
+
+
+def test_bench_writes_a_fresh_folder_by_default_and_not_the_committed_results(tmp_path, monkeypatch):
+    import argparse
+
+    from benchmarks.cli import add_arguments, resolve
+
+    monkeypatch.chdir(tmp_path)
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    first = resolve(parser.parse_args(["--suite", "large"]))["out"]
+    second = resolve(parser.parse_args(["--suite", "large"]))["out"]
+    assert first != second and first.is_dir() and second.is_dir() and not any(first.iterdir())
+    assert first.parent == second.parent == Path("bench-results") and first.name.startswith("large-")
+    assert resolve(parser.parse_args(["--out", "x"]))["out"] == Path("x")
+    assert "bench-results/" in (REPO / ".gitignore").read_text().splitlines()
+    for line in (REPO / "benchmarks" / "run_full.sh").read_text().splitlines():  # it names its folders
+        if "-m benchmarks --suite" in line or "benchmarks/load.py" in line:
+            assert "--out benchmarks/results/" in line, line
+
+
+def test_bench_help_describes_suites_by_what_they_measure():
+    from service.cli import build_parser
+
+    parser = build_parser()
+    bench = next(a for a in parser._subparsers._group_actions if a.dest == "command").choices["bench"]
+    text = bench.format_help()
+    assert not re.search(r"issue \d", text), text
+    for suite in ("tables", "large", "quick", "policy"):
+        assert f"`{suite}`" in text
