@@ -1,37 +1,22 @@
 """REINFORCE training of the attention policy, CPU-friendly and resumable.
 
-Two baselines:
+Every optimiser step draws a problem size from the current phase of the curriculum and
+minimises the phase's `objective` (model_export/losses.py): "rl", the REINFORCE loss of
+the baseline; "imitation", the cross-entropy of teacher-forced rollouts towards the
+policy's own greedy route after the service's local search (model_export/imitation.py);
+or "both", the REINFORCE loss and `imitation_coef` times the imitation loss.
+
+Two baselines for the REINFORCE loss:
 - `pomo` (default): one rollout per forced first point (POMO), the shared mean of an
-  instance's rollouts as baseline, plus an exact first-step term: the forced rollouts
-  give the cost of every first move, so the first-step distribution is trained on
-  the expected cost sum_a p(a) (L_a - mean) / mean. This trains the single greedy
-  rollout from the base too, which plain multi-start training never does. With
-  `first_step_target` "best_greedy" it is instead the cross-entropy towards the start
-  whose greedy rollout (an extra rollout without gradients) is shortest, and with
-  "soft_greedy" the cross-entropy towards a soft target over the starts, softmax of
-  -(G_a - min G) / (T mean G) for the greedy lengths G and `first_step_temperature` T:
-  a sampled rollout ranks the starts little better than chance from n = 50 up (rank
-  correlation with the greedy ranking 0.34 at n = 50 and 0.16 at n = 100 for 1.9,
-  `python -m model_export.first_step --sampled`), the greedy lengths are
-  what the served greedy decoding flies, and the soft target does not single out one
-  start among near-ties as "best_greedy" does. "expected_greedy" keeps the expected
-  advantage of "expected" but takes it from the greedy lengths, (G_a - mean G) / mean G
-  (no Leader Reward): the exact expected length of the served greedy route over the
-  first-step distribution, the rest of the route held fixed. With
-  `leader_coef` > 1 the best rollout of each instance (the leader) gets its advantage
-  multiplied by that factor in both terms (Leader Reward, Wang et al. 2024): what is
-  served is the best of several rollouts (multistart) or the most likely one (greedy),
-  not their mean.
+  instance's rollouts as baseline, each instance's best rollout's advantage multiplied
+  by `leader_coef`; plus `first_step_coef` times the loss of the first move from the base
+  under the phase's `first_step_target` (`expected`, `best_greedy`, `soft_greedy` or
+  `expected_greedy`, model_export/losses.py).
 - `rollout`: the paper's greedy-rollout baseline: one rollout sampled from the base per
   instance (`rollout_batch` instances a step), its advantage against the greedy rollout of a
   frozen copy, replaced at the end of an epoch when the trained policy's greedy gap to
   Clarke-Wright on the validation set is below the copy's (the paper's paired t-test
   becomes a plain comparison of means). It trains exactly the served greedy rollout.
-
-The `objective` (per phase) may add or substitute imitation: cross-entropy of
-teacher-forced rollouts towards the policy's own greedy route after the service's local
-search (model_export/imitation.py), a dense signal from a teacher 10-15 % shorter.
-"both" backpropagates the REINFORCE loss and `imitation_coef` times the imitation loss.
 
 Curriculum over the problem size; validation on a fixed seeded set after every epoch
 with the gap to Clarke-Wright; CSV log, PNG curve, `last.pt` and `best.pt`.
@@ -55,14 +40,13 @@ import torch.distributed as dist
 
 from model_export.data import InstanceBatch, sample_instances, service_instances, validation_set
 from model_export.imitation import TripTeacher, local_search_trips
+from model_export.losses import FIRST_STEP_TARGETS, OBJECTIVES, PhaseLosses, pomo_advantage
 from model_export.model import AttentionPolicy, PolicyConfig
 from model_export.rollout import PolicyRollout
 
-FIRST_STEP_TARGETS = ("expected", "best_greedy", "soft_greedy", "expected_greedy")
-OBJECTIVES = ("rl", "imitation", "both")
-
-
-CHOICES = {"first_step_target": FIRST_STEP_TARGETS, "objective": OBJECTIVES}
+BASELINES = ("pomo", "rollout")
+# The settings chosen by name, and their names (the keys of model_export/losses.py's registries).
+CHOICES = {"first_step_target": tuple(FIRST_STEP_TARGETS), "objective": tuple(OBJECTIVES)}
 
 
 def check_choices(settings) -> None:
@@ -120,19 +104,22 @@ class Phase:
 
 @dataclass
 class TrainConfig:
+    """Every setting of a training run: the fields of a `--config` JSON file, stored in each
+    checkpoint as `config`."""
+
     run_dir: str = "runs/policy"
     phases: list[Phase] = field(
         default_factory=lambda: [Phase(10, 30, 18), Phase(20, 60, 30), Phase(30, 120, 32), Phase(50, 200, 10)]
     )
     rollout_budget: int = 640  # B * R per batch (rollouts per optimiser step)
     max_rollouts: int = 100  # forced starts per instance (a random subset when n is larger)
-    baseline: str = "pomo"
+    baseline: str = "pomo"  # or "rollout" (the module docstring)
     rollout_batch: int | None = None  # instances a step of the `rollout` baseline (None: as pomo's)
     first_step_coef: float = 1.0
-    first_step_target: str = "expected"  # or "best_greedy" / "soft_greedy": see first_step_loss
+    first_step_target: str = "expected"  # "best_greedy", "soft_greedy", "expected_greedy": losses.py
     first_step_temperature: float = 0.03  # of "soft_greedy", a fraction of the mean greedy length
     leader_coef: float = 1.0  # weight of each instance's best rollout's advantage (1: plain POMO)
-    objective: str = "rl"  # "imitation" of local-search teachers, or "both" (see Trainer.train_step)
+    objective: str = "rl"  # "imitation" of local-search teachers, or "both" (model_export/losses.py)
     imitation_batch: int = 64  # instances per optimiser step of the imitation term
     imitation_coef: float = 1.0  # weight of the imitation term when the objective is "both"
     lr: float = 1e-4
@@ -149,6 +136,8 @@ class TrainConfig:
 
     def __post_init__(self):
         check_choices(self)
+        if self.baseline not in BASELINES:
+            raise ValueError(f"baseline {self.baseline!r}: choose from {BASELINES}")
         if self.rollout_batch is not None and not self.rollout_batch >= 2:
             raise ValueError(f"rollout_batch {self.rollout_batch!r}: at least 2 instances a step")
 
@@ -173,49 +162,11 @@ def policy_of_state(state: dict) -> AttentionPolicy:
 
 
 def _tensor(batch: InstanceBatch, device) -> tuple[torch.Tensor, torch.Tensor]:
+    """A batch's coordinates (B, n+1, 2) and normalised trip ranges (B,) as float32 tensors."""
     return (
         torch.tensor(batch.coords, dtype=torch.float32, device=device),
         torch.tensor(batch.range_norm, dtype=torch.float32, device=device),
     )
-
-
-def pomo_advantage(length: torch.Tensor, leader_coef: float = 1.0) -> torch.Tensor:
-    """Advantage (L - mean) / mean of each rollout against its instance's mean (B, R);
-    the shortest rollout's (the leader's) is multiplied by `leader_coef`."""
-    mean = length.mean(dim=1, keepdim=True)
-    advantage = (length - mean) / mean
-    if leader_coef != 1.0:
-        leader = length.argmin(dim=1, keepdim=True)
-        advantage = advantage.scatter(1, leader, advantage.gather(1, leader) * leader_coef)
-    return advantage.detach()
-
-
-def first_step_loss(
-    first_logp: torch.Tensor,
-    starts: torch.Tensor,
-    advantage: torch.Tensor,
-    greedy_length: torch.Tensor | None = None,
-    temperature: float | None = None,
-) -> torch.Tensor:
-    """Loss of the first move from the base, whose log-probs over all nodes are `first_logp`
-    (B, N+1), given the forced `starts` (B, R).
-
-    Without `greedy_length`: the expected advantage sum_a p(a) A_a, p renormalised over
-    the starts (target "expected"). With the (B, R) lengths of greedy rollouts from each
-    start (target "best_greedy"): the cross-entropy -log p(a*) of the start a* whose greedy
-    rollout is shortest, the very rollout the served greedy decoding would then make; with a
-    `temperature` T too (target "soft_greedy"), the cross-entropy towards the soft target
-    q_a = softmax_a(-(G_a - min G) / (T mean G)) over the starts."""
-    if greedy_length is not None and temperature is not None:
-        spread = greedy_length - greedy_length.min(dim=1, keepdim=True).values
-        q = torch.softmax(-spread / (temperature * greedy_length.mean(dim=1, keepdim=True)), dim=1)
-        return -(q * first_logp.gather(1, starts)).sum(dim=1).mean()
-    if greedy_length is not None:
-        best = starts.gather(1, greedy_length.argmin(dim=1, keepdim=True))
-        return -first_logp.gather(1, best).mean()
-    p_first = first_logp.gather(1, starts).exp()
-    p_first = p_first / p_first.sum(dim=1, keepdim=True).clamp_min(1e-12)
-    return (p_first * advantage).sum(dim=1).mean()
 
 
 def clarke_wright_length(batch: InstanceBatch) -> np.ndarray:
@@ -274,6 +225,9 @@ def validation_score(figures: dict[str, float]) -> float:
 
 
 class Trainer:
+    """A training run of `cfg` (resumed from a checkpoint's state with `resume`): `run` trains
+    to the end of the schedule, one process per rank under torchrun."""
+
     def __init__(self, cfg: TrainConfig, resume: str | None = None):
         self.cfg = cfg
         self.distributed = "WORLD_SIZE" in os.environ and int(os.environ["WORLD_SIZE"]) > 1
@@ -301,6 +255,7 @@ class Trainer:
         self.elapsed_s = 0.0
         self.best_score = float("inf")
         self.history: list[dict] = []
+        self._phase_losses: list[tuple[Phase, PhaseLosses]] = []
         self.val_batches, self.val_cw = reference_set(cfg.val_seed, cfg.val_per_cell, cfg.val_sizes)
         self.baseline_policy: AttentionPolicy | None = None
         self.baseline_greedy_gap = float("inf")  # the frozen copy's greedy gap (%) to Clarke-Wright
@@ -360,6 +315,7 @@ class Trainer:
 
     # -- training ------------------------------------------------------------------
     def phase_now(self) -> Phase | None:
+        """The phase the optimiser clock is in (None at the end)."""
         return self.phase_and_minutes_in()[0]
 
     def phase_and_minutes_in(self) -> tuple[Phase | None, float]:
@@ -371,32 +327,32 @@ class Trainer:
             minutes -= phase.minutes
         return None, minutes
 
-    def train_step(self, phase: Phase) -> dict:
-        """One optimiser step of the phase's objective: "rl" (the baseline's REINFORCE),
-        "imitation" (cross-entropy to local-search teachers) or "both" (their sum, the
-        imitation term weighted by `imitation_coef`); each term is backpropagated on its own."""
-        cfg = self.cfg
-        n = int(self.rng.integers(phase.n_min, phase.n_max + 1))
-        objective = phase.setting("objective", cfg)
-        self.optimizer.zero_grad(set_to_none=True)
-        out = {"n": n, "loss": 0.0}
-        if objective in ("rl", "both"):
-            loss, out["batch"], out["cost"] = self.reinforce_loss(phase, n)
-            loss.backward()
-            out["loss"] += loss.item()
-        if objective in ("imitation", "both"):
-            loss, greedy_cost = self.imitation_loss(n)
-            loss = loss * (phase.setting("imitation_coef", cfg) if objective == "both" else 1.0)
-            loss.backward()
-            out["loss"] += loss.item()
-            out.setdefault("batch", cfg.imitation_batch)
-            out.setdefault("cost", greedy_cost)
-        torch.nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.grad_clip)
-        self.optimizer.step()
-        return out
+    def phase_losses(self, phase: Phase) -> PhaseLosses:
+        """The loss objects of a phase (its objective and first-step target), built from its
+        settings and the config's on the phase's first step."""
+        for known, losses in self._phase_losses:
+            if known is phase:
+                return losses
+        losses = PhaseLosses.of(lambda name: phase.setting(name, self.cfg))
+        self._phase_losses.append((phase, losses))
+        return losses
 
-    def reinforce_loss(self, phase: Phase, n: int) -> tuple[torch.Tensor, int, float]:
-        """REINFORCE loss of one batch of size n, its batch size and mean rollout length."""
+    def train_step(self, phase: Phase) -> dict:
+        """One optimiser step of the phase's objective on instances of a size drawn from the
+        phase's range: the size, summed loss, batch size and mean route length of the step."""
+        n = int(self.rng.integers(phase.n_min, phase.n_max + 1))
+        losses = self.phase_losses(phase)
+        self.optimizer.zero_grad(set_to_none=True)
+        term = losses.objective.backward(
+            reinforce=lambda: self.reinforce_loss(losses, n), imitation=lambda: self.imitation_loss(n)
+        )
+        torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.cfg.grad_clip)
+        self.optimizer.step()
+        return {"n": n, "loss": term.loss, "batch": term.batch, "cost": term.cost}
+
+    def reinforce_loss(self, losses: PhaseLosses, n: int) -> tuple[torch.Tensor, int, float]:
+        """REINFORCE loss of one batch of size n under the config's baseline, its batch size
+        and mean rollout length."""
         cfg = self.cfg
         rollouts = min(n, cfg.max_rollouts)
         batch_size = max(2, cfg.rollout_budget // rollouts)
@@ -404,37 +360,45 @@ class Trainer:
             batch_size = cfg.rollout_batch
         coords, r = _tensor(sample_instances(self.rng, batch_size, n), self.device)
         if cfg.baseline == "pomo":
-            starts = torch.stack(
-                [torch.randperm(n, device=self.device)[:rollouts] + 1 for _ in range(batch_size)]
-            )
-            length, logp, first_logp, _ = self.model(coords, r, rollouts, first_nodes=starts)
-            advantage = pomo_advantage(length, phase.setting("leader_coef", cfg))
-            loss = (advantage * logp).mean()
-            target = phase.setting("first_step_target", cfg)
-            if target == "expected":
-                first = first_step_loss(first_logp, starts, advantage)
-            else:  # the other targets learn from greedy rollouts from the same starts
-                with torch.no_grad():
-                    greedy_length, *_ = self.rollout(coords, r, rollouts, first_nodes=starts, greedy=True)
-                if target == "expected_greedy":
-                    first = first_step_loss(first_logp, starts, pomo_advantage(greedy_length))
-                else:
-                    soft = target == "soft_greedy"
-                    temperature = phase.setting("first_step_temperature", cfg) if soft else None
-                    first = first_step_loss(first_logp, starts, advantage, greedy_length, temperature)
-            loss = loss + phase.setting("first_step_coef", cfg) * first
+            loss, length = self.pomo_loss(losses, coords, r, rollouts)
         else:
-            length, logp, _, _ = self.model(coords, r, 1)
-            with torch.no_grad():
-                base_len, *_ = PolicyRollout(self.baseline_policy)(coords, r, 1, greedy=True)
-            advantage = ((length - base_len) / base_len).detach()
-            loss = (advantage * logp).mean()
+            loss, length = self.rollout_baseline_loss(coords, r)
         return loss, batch_size, length.mean().item()
 
-    def imitation_loss(self, n: int) -> tuple[torch.Tensor, float]:
+    def pomo_loss(
+        self, losses: PhaseLosses, coords: torch.Tensor, r: torch.Tensor, rollouts: int
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The POMO loss from `rollouts` distinct forced first points per instance, plus the
+        phase's first-step term; and the rollouts' lengths (B, R)."""
+        batch_size, n = coords.shape[0], coords.shape[1] - 1
+        starts = torch.stack(
+            [torch.randperm(n, device=self.device)[:rollouts] + 1 for _ in range(batch_size)]
+        )
+        length, logp, first_logp, _ = self.model(coords, r, rollouts, first_nodes=starts)
+        advantage = pomo_advantage(length, losses.leader_coef)
+        loss = (advantage * logp).mean()
+        greedy_length = None
+        if losses.first_step.needs_greedy:  # greedy rollouts from the same starts
+            with torch.no_grad():
+                greedy_length, *_ = self.rollout(coords, r, rollouts, first_nodes=starts, greedy=True)
+        first = losses.first_step.loss(first_logp, starts, advantage, greedy_length)
+        return loss + losses.first_step_coef * first, length
+
+    def rollout_baseline_loss(
+        self, coords: torch.Tensor, r: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The loss of one rollout sampled from the base per instance against the frozen
+        copy's greedy rollout; and the sampled rollouts' lengths (B, 1)."""
+        length, logp, _, _ = self.model(coords, r, 1)
+        with torch.no_grad():
+            base_len, *_ = PolicyRollout(self.baseline_policy)(coords, r, 1, greedy=True)
+        advantage = ((length - base_len) / base_len).detach()
+        return (advantage * logp).mean(), length
+
+    def imitation_loss(self, n: int) -> tuple[torch.Tensor, int, float]:
         """Mean cross-entropy per decision of teacher-forced rollouts on `imitation_batch`
         instances of size n, the teacher being the policy's greedy route after local search;
-        and the mean length of those greedy routes."""
+        the batch size and the mean length of those greedy routes."""
         batch = sample_instances(self.rng, self.cfg.imitation_batch, n)
         coords, r = _tensor(batch, self.device)
         with torch.no_grad():
@@ -442,47 +406,36 @@ class Trainer:
         teacher = TripTeacher(local_search_trips(batch, actions[:, 0].cpu().numpy()), n + 1, self.device)
         _, set_logp, _, _ = self.model(coords, r, 1, teacher=teacher)
         loss = -set_logp.sum() / teacher.decisions.sum().clamp_min(1.0)
-        return loss, greedy_length.mean().item()
+        return loss, self.cfg.imitation_batch, greedy_length.mean().item()
 
     def validate(self) -> dict:
+        """The policy's validation figures (`validation_gaps`) on the run's fixed set."""
         return validation_gaps(self.rollout, self.val_batches, self.val_cw, self.cfg.val_sizes, self.device)
 
+    def at_max_steps(self) -> bool:
+        return self.cfg.max_steps is not None and self.step >= self.cfg.max_steps
+
     def run(self) -> None:
+        """Train until the last phase's minutes (or `max_steps`) are spent, setting each step's
+        learning rate from its phase and ending an epoch every `steps_per_epoch` steps and at
+        the end."""
         cfg = self.cfg
-        try:
-            from tqdm import tqdm
-        except ImportError:  # pragma: no cover
-            tqdm = None
-        total_s = sum(p.minutes for p in cfg.phases) * 60.0
-        bar = (
-            tqdm(total=int(total_s), initial=int(self.elapsed_s), unit="s", disable=self.rank != 0)
-            if tqdm
-            else None
-        )
+        bar = self.progress_bar()
         log_path = self.run_dir / "log.csv"
         self.run_dir.mkdir(parents=True, exist_ok=True)
         window: list[dict] = []
         while True:
             phase, minutes_in = self.phase_and_minutes_in()
-            if phase is None or (cfg.max_steps is not None and self.step >= cfg.max_steps):
+            if phase is None or self.at_max_steps():
                 break
             lr = phase.lr_at(minutes_in, cfg)
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
-            start = time.perf_counter()
-            window.append(self.train_step(phase))
-            took = time.perf_counter() - start
-            if self.distributed:
-                took_t = torch.tensor([took], dtype=torch.float64)
-                dist.all_reduce(took_t, op=dist.ReduceOp.MAX)
-                took = float(took_t)
-            self.elapsed_s += took
-            self.step += 1
+            window.append(self.timed_step(phase))
             if bar:
                 bar.update(int(self.elapsed_s) - bar.n)
                 bar.set_postfix(n=window[-1]["n"], cost=f"{window[-1]['cost']:.3f}")
-            at_end = self.phase_now() is None or (cfg.max_steps is not None and self.step >= cfg.max_steps)
-            if self.step % cfg.steps_per_epoch == 0 or at_end:
+            if self.step % cfg.steps_per_epoch == 0 or self.phase_now() is None or self.at_max_steps():
                 self.end_epoch(window, phase, log_path)
                 window = []
         if bar:
@@ -490,54 +443,98 @@ class Trainer:
         if self.distributed:
             dist.destroy_process_group()
 
+    def progress_bar(self):
+        """A tqdm bar over the optimiser seconds of all phases (rank 0; None without tqdm)."""
+        try:
+            from tqdm import tqdm
+        except ImportError:  # pragma: no cover
+            return None
+        total_s = sum(p.minutes for p in self.cfg.phases) * 60.0
+        return tqdm(total=int(total_s), initial=int(self.elapsed_s), unit="s", disable=self.rank != 0)
+
+    def timed_step(self, phase: Phase) -> dict:
+        """`train_step`, its time (the slowest rank's) added to the optimiser clock."""
+        start = time.perf_counter()
+        out = self.train_step(phase)
+        took = time.perf_counter() - start
+        if self.distributed:
+            took_t = torch.tensor([took], dtype=torch.float64)
+            dist.all_reduce(took_t, op=dist.ReduceOp.MAX)
+            took = float(took_t)
+        self.elapsed_s += took
+        self.step += 1
+        return out
+
     def end_epoch(self, window: list[dict], phase: Phase, log_path: Path) -> None:
+        """Rank 0 validates, logs the epoch's row, replaces the frozen rollout baseline when
+        beaten and writes the checkpoints and curve; every rank then follows its decision."""
         self.epoch += 1
         replaced = False
         if self.rank == 0:
             figures = self.validate()
-            row = {
-                "epoch": self.epoch,
-                "step": self.step,
-                "elapsed_min": round(self.elapsed_s / 60.0, 2),
-                "phase_n": f"{phase.n_min}-{phase.n_max}",
-                "train_loss": float(np.mean([w["loss"] for w in window])) if window else float("nan"),
-                "train_cost": float(np.mean([w["cost"] for w in window])) if window else float("nan"),
-                **{k: round(v, 3) for k, v in figures.items()},
-            }
+            row = self.epoch_row(window, phase, figures)
             self.history.append(row)
-            write_header = not log_path.exists()
-            with log_path.open("a", newline="") as handle:
-                writer = csv.DictWriter(handle, fieldnames=list(row))
-                if write_header:
-                    writer.writeheader()
-                writer.writerow(row)
-            score = validation_score(figures)
+            append_csv(log_path, row)
             if self.baseline_policy is not None and figures["greedy_gap_cw_pct"] < self.baseline_greedy_gap:
                 self.baseline_policy.load_state_dict(self.policy.state_dict())
                 self.baseline_greedy_gap = figures["greedy_gap_cw_pct"]
                 replaced = True
-            if score < self.best_score:
-                self.best_score = score
-                self.save("best.pt")
-            self.save("last.pt")
-            if self.cfg.keep_epochs:
-                self.save(f"epoch{self.epoch}.pt")
+            self.save_epoch(validation_score(figures))
             plot_curve(self.history, self.run_dir / "curve.png")
             print(json.dumps(row), flush=True)
         if self.distributed and self.baseline_policy is not None:
-            # rank 0 validates; every rank replaces its frozen copy with it (the policies are in sync)
-            decision = torch.tensor(
-                [float(replaced), self.baseline_greedy_gap], dtype=torch.float64, device=self.device
-            )
-            dist.broadcast(decision, 0)
-            if self.rank != 0 and decision[0].item():
-                self.baseline_policy.load_state_dict(self.policy.state_dict())
-                self.baseline_greedy_gap = decision[1].item()
+            self.follow_baseline_decision(replaced)
         if self.distributed:
             dist.barrier()
 
+    def epoch_row(self, window: list[dict], phase: Phase, figures: dict[str, float]) -> dict:
+        """The history and log row of the epoch just ended: its clock, phase, mean training
+        loss and route length over its steps (`window`), and its validation figures."""
+        return {
+            "epoch": self.epoch,
+            "step": self.step,
+            "elapsed_min": round(self.elapsed_s / 60.0, 2),
+            "phase_n": f"{phase.n_min}-{phase.n_max}",
+            "train_loss": float(np.mean([w["loss"] for w in window])) if window else float("nan"),
+            "train_cost": float(np.mean([w["cost"] for w in window])) if window else float("nan"),
+            **{k: round(v, 3) for k, v in figures.items()},
+        }
+
+    def save_epoch(self, score: float) -> None:
+        """`best.pt` when the validation score is the lowest yet, `last.pt`, and `epoch<N>.pt`
+        with `keep_epochs`."""
+        if score < self.best_score:
+            self.best_score = score
+            self.save("best.pt")
+        self.save("last.pt")
+        if self.cfg.keep_epochs:
+            self.save(f"epoch{self.epoch}.pt")
+
+    def follow_baseline_decision(self, replaced: bool) -> None:
+        """Under torchrun: rank 0 validates; every other rank replaces its frozen copy when
+        rank 0 did (the policies are in sync), with rank 0's greedy gap."""
+        decision = torch.tensor(
+            [float(replaced), self.baseline_greedy_gap], dtype=torch.float64, device=self.device
+        )
+        dist.broadcast(decision, 0)
+        if self.rank != 0 and decision[0].item():
+            self.baseline_policy.load_state_dict(self.policy.state_dict())
+            self.baseline_greedy_gap = decision[1].item()
+
+
+def append_csv(path: Path, row: dict) -> None:
+    """Append a row to a CSV file, with a header row first when the file is new."""
+    write_header = not path.exists()
+    with path.open("a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(row))
+        if write_header:
+            writer.writeheader()
+        writer.writerow(row)
+
 
 def plot_curve(history: list[dict], path: Path) -> None:
+    """The validation gaps of a run's history against optimiser minutes, as a PNG (none
+    without matplotlib)."""
     try:
         import matplotlib
 
@@ -566,17 +563,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", help="JSON file with TrainConfig fields")
     parser.add_argument("--run-dir")
     parser.add_argument("--resume", help="checkpoint (.pt) to resume from")
-    parser.add_argument("--baseline", choices=["pomo", "rollout"])
+    parser.add_argument("--baseline", choices=BASELINES)
     parser.add_argument("--rollout-batch", type=int, help="instances per step of the rollout baseline")
     parser.add_argument("--minutes", type=float, help="scale every phase so the total is this long")
     parser.add_argument("--max-steps", type=int)
     parser.add_argument("--steps-per-epoch", type=int)
     parser.add_argument("--lr", type=float)
     parser.add_argument("--leader-coef", type=float, help="advantage factor of each instance's best rollout")
-    parser.add_argument("--first-step-target", choices=FIRST_STEP_TARGETS)
+    parser.add_argument("--first-step-target", choices=CHOICES["first_step_target"])
     parser.add_argument("--first-step-coef", type=float)
     parser.add_argument("--first-step-temperature", type=float, help="of soft_greedy, a fraction of the mean")
-    parser.add_argument("--objective", choices=OBJECTIVES, help="rl, imitation of local search, or both")
+    parser.add_argument(
+        "--objective", choices=CHOICES["objective"], help="rl, imitation of local search, or both"
+    )
     parser.add_argument("--imitation-batch", type=int, help="instances per step of the imitation term")
     parser.add_argument("--threads", type=int)
     parser.add_argument("--keep-epochs", action="store_true", help="keep a checkpoint of every epoch")

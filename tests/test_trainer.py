@@ -15,8 +15,15 @@ ort = pytest.importorskip("onnxruntime")
 from train_support import SMALL, tiny_config  # noqa: E402
 
 from model_export.export import export_policy, load_policy  # noqa: E402
+from model_export.losses import (  # noqa: E402
+    BestGreedy,
+    ExpectedAdvantage,
+    ExpectedGreedyAdvantage,
+    expected_advantage,
+    pomo_advantage,
+)
 from model_export.model import AttentionPolicy  # noqa: E402
-from model_export.train import Phase, TrainConfig, Trainer, first_step_loss, pomo_advantage  # noqa: E402
+from model_export.train import Phase, TrainConfig, Trainer  # noqa: E402
 from service.checksum import sha256_file  # noqa: E402
 
 
@@ -112,15 +119,6 @@ def test_average_is_the_mean_of_the_weights_with_its_own_validation_row(tmp_path
     assert Trainer(cfg, resume=str(tmp_path / "export" / "trainer_state.pt")).step == 4  # resumable
 
 
-def test_pomo_advantage_is_against_the_instance_mean_with_the_leader_scaled():
-    length = torch.tensor([[1.0, 2.0, 3.0], [4.0, 2.0, 6.0]])  # means 2 and 4
-    plain = pomo_advantage(length)
-    assert torch.allclose(plain, torch.tensor([[-0.5, 0.0, 0.5], [0.0, -0.5, 0.5]]))
-    led = pomo_advantage(length, leader_coef=4.0)  # leaders: rollout 0, then rollout 1
-    assert torch.allclose(led, torch.tensor([[-2.0, 0.0, 0.5], [0.0, -2.0, 0.5]]))
-    assert not led.requires_grad
-
-
 def test_a_phase_can_set_its_own_learning_rate_and_leader_factor(tmp_path, monkeypatch):
     import model_export.train as train_module
 
@@ -164,54 +162,43 @@ def test_the_trainer_sets_the_decayed_learning_rate_of_its_phase(tmp_path):
     assert lr == pytest.approx(2e-5)  # set before the step, at 5 of the 10 minutes
 
 
-def test_first_step_loss_expected_advantage_or_cross_entropy_to_the_best_greedy_start():
-    p = torch.tensor([[0.1, 0.2, 0.3, 0.4], [0.25, 0.25, 0.25, 0.25]])  # base, then points 1-3
-    first_logp = p.log()
-    starts = torch.tensor([[1, 3], [2, 3]])
-    advantage = torch.tensor([[-0.5, 0.5], [0.1, -0.1]])
-    # expected: p renormalised over the starts: (0.2 * -0.5 + 0.4 * 0.5) / 0.6 and (0.1 - 0.1) / 2
-    assert first_step_loss(first_logp, starts, advantage).item() == pytest.approx(0.1 / 0.6 / 2)
-    greedy = torch.tensor([[5.0, 4.0], [3.0, 6.0]])  # best greedy starts: point 3, then point 2
-    ce = first_step_loss(first_logp, starts, advantage, greedy)
-    assert ce.item() == pytest.approx(-(np.log(0.4) + np.log(0.25)) / 2)
-
-
-def test_soft_greedy_first_step_loss_is_the_cross_entropy_to_a_softmax_of_greedy_lengths():
-    p = torch.tensor([[0.1, 0.2, 0.3, 0.4]])
-    starts = torch.tensor([[1, 2, 3]])
-    greedy = torch.tensor([[10.0, 10.0 + 0.2 * np.log(2), 12.0]])  # mean (32 + 0.2 ln 2) / 3
-    temperature = 0.1 / ((32.0 + 0.2 * np.log(2)) / 3)  # T * mean G = 0.1
-    # q = softmax(0, -2 ln 2, -20) = (0.8, 0.2, e^-20 / 1.25): the two near-ties share the target
-    q = np.array([1.0, 0.25, np.exp(-20.0)]) / (1.25 + np.exp(-20.0))
-    expected = -(q * np.log([0.2, 0.3, 0.4])).sum()
-    loss = first_step_loss(p.log(), starts, torch.zeros(1, 3), greedy, temperature)
-    assert loss.item() == pytest.approx(expected, rel=1e-5)
-    # colder: the target becomes the best start alone (the "best_greedy" loss)
-    cold = first_step_loss(p.log(), starts, torch.zeros(1, 3), greedy, 1e-4)
-    assert cold.item() == pytest.approx(-np.log(0.2), rel=1e-5)
-
-
-def spy_on_first_step_loss(monkeypatch) -> list[dict]:
-    """Record the arguments of every first_step_loss call the trainer makes (then compute it)."""
-    import model_export.train as train_module
+def spy_on_first_step_targets(monkeypatch) -> list[dict]:
+    """Record every first-step loss the trainer computes: the target object, its inputs and
+    its value (the trainer's phases build their targets through the spied registry)."""
+    import model_export.losses as losses_module
 
     calls = []
+    real = losses_module.first_step_target
 
-    def spy(lp, st, adv, greedy=None, temperature=None):
-        calls.append({"advantage": adv, "greedy": greedy, "temperature": temperature})
-        return first_step_loss(lp, st, adv, greedy, temperature)
+    class Spy:
+        def __init__(self, target):
+            self.target = target
+            self.needs_greedy = target.needs_greedy
 
-    monkeypatch.setattr(train_module, "first_step_loss", spy)
+        def loss(self, first_logp, starts, advantage, greedy_length):
+            value = self.target.loss(first_logp, starts, advantage, greedy_length)
+            calls.append(
+                {
+                    "target": self.target,
+                    "first_logp": first_logp.detach(),
+                    "starts": starts,
+                    "greedy": greedy_length,
+                    "loss": value.detach(),
+                }
+            )
+            return value
+
+    monkeypatch.setattr(losses_module, "first_step_target", lambda name, setting: Spy(real(name, setting)))
     return calls
 
 
 def test_a_soft_greedy_phase_passes_its_temperature_and_rejects_one_not_above_zero(tmp_path, monkeypatch):
-    calls = spy_on_first_step_loss(monkeypatch)
+    calls = spy_on_first_step_targets(monkeypatch)
     cfg = tiny_config(tmp_path / "run")
     cfg.phases = [Phase(6, 10, 10.0, first_step_target="soft_greedy", first_step_temperature=0.05)]
     cfg.max_steps = 2
     Trainer(cfg).run()
-    assert [c["temperature"] for c in calls] == [0.05, 0.05]
+    assert [c["target"].temperature for c in calls] == [0.05, 0.05]
     again = TrainConfig.from_dict(cfg.to_dict()).phases[0]
     assert (again.first_step_target, again.first_step_temperature) == ("soft_greedy", 0.05)
     with pytest.raises(ValueError, match="first_step_temperature"):
@@ -223,7 +210,7 @@ def test_a_soft_greedy_phase_passes_its_temperature_and_rejects_one_not_above_ze
 def test_an_expected_greedy_phase_takes_the_first_step_advantage_from_greedy_lengths(tmp_path, monkeypatch):
     import model_export.train as train_module
 
-    calls = spy_on_first_step_loss(monkeypatch)
+    calls = spy_on_first_step_targets(monkeypatch)
     rollouts = []
     real_forward = train_module.PolicyRollout.forward
 
@@ -239,21 +226,23 @@ def test_an_expected_greedy_phase_takes_the_first_step_advantage_from_greedy_len
     cfg.max_steps = 1
     Trainer(cfg).run()
     (call,) = calls
-    advantage = call["advantage"]
-    assert call["greedy"] is None  # the expected-advantage form, on ...
-    lengths = rollouts[0]  # ... the step's greedy rollouts' lengths (validation follows), no Leader Reward
-    mean = lengths.mean(dim=1, keepdim=True)
-    assert torch.allclose(advantage, (lengths - mean) / mean)
+    assert isinstance(call["target"], ExpectedGreedyAdvantage)
+    lengths = rollouts[0]  # the step's greedy rollouts' lengths (validation follows) ...
+    assert torch.equal(call["greedy"], lengths)
+    mean = lengths.mean(dim=1, keepdim=True)  # ... in the expected-advantage form, no Leader Reward
+    expected = expected_advantage(call["first_logp"], call["starts"], (lengths - mean) / mean)
+    assert torch.allclose(call["loss"], expected)
 
 
 def test_a_best_greedy_phase_trains_the_first_step_on_an_extra_greedy_rollout(tmp_path, monkeypatch):
-    calls = spy_on_first_step_loss(monkeypatch)
+    calls = spy_on_first_step_targets(monkeypatch)
     cfg = tiny_config(tmp_path / "run")
     cfg.phases = [
         Phase(6, 10, 1e-9),
         Phase(6, 10, 10.0, first_step_target="best_greedy", first_step_coef=0.5),
     ]
     Trainer(cfg).run()
+    assert [c["target"] for c in calls] == [ExpectedAdvantage(), BestGreedy(), BestGreedy(), BestGreedy()]
     assert [c["greedy"] is not None for c in calls] == [False, True, True, True]
     again = TrainConfig.from_dict(cfg.to_dict()).phases[1]
     assert (again.first_step_target, again.first_step_coef) == ("best_greedy", 0.5)
@@ -414,6 +403,8 @@ def test_the_rollout_baseline_takes_rollout_batch_instances_and_is_replaced_only
     assert out["batch"] == 5  # not rollout_budget // n
     with pytest.raises(ValueError, match="rollout_batch"):
         TrainConfig(rollout_batch=1)
+    with pytest.raises(ValueError, match="baseline"):
+        TrainConfig(baseline="greedy")
 
     gaps = iter([4.0, 6.0, 3.0])  # the policy's greedy gap at three epoch ends
     monkeypatch.setattr(
