@@ -34,9 +34,10 @@ from service.core.instance import Instance  # noqa: E402
 from service.core.trips import order_trips, route_to_trips, trip_distances_m, trips_mission_time_s  # noqa: E402
 from service.solvers.clarke_wright import clarke_wright_trips  # noqa: E402
 from service.solvers.errors import SolverTimeout  # noqa: E402
-from service.solvers.local_search import local_search, refine  # noqa: E402
+from service.solvers.local_search import local_search  # noqa: E402
 from service.solvers.ortools_adapter import solve_ortools  # noqa: E402
 from service.solvers.pyvrp_adapter import pyvrp_first_answer, solve_pyvrp  # noqa: E402
+from service.solvers.refine import refine  # noqa: E402
 from tests.conftest import LIMITED_CHARGER, uniform_instance  # noqa: E402
 
 HALF_WIDTH_M = 5000.0

@@ -12,14 +12,8 @@ from numpy.testing import assert_allclose
 from service.core import Instance, UavParams
 from service.core.trips import order_trips, trip_distances_m, trips_mission_time_s
 from service.solvers.clarke_wright import clarke_wright_trips
-from service.solvers.local_search import (
-    SearchStats,
-    cold_start_pays,
-    local_search,
-    pyvrp_overrun_s,
-    refine,
-    refine_with_pyvrp,
-)
+from service.solvers.local_search import SearchStats, local_search
+from service.solvers.refine import cold_start_pays, pyvrp_overrun_s, refine, refine_with_pyvrp
 from tests.conftest import LIMITED_CHARGER, uniform_instance
 
 DEADLINE_MARGIN_S = 0.05
@@ -234,7 +228,7 @@ def test_refine_returns_its_trips_in_the_best_order(method, charger):
 
 
 def test_refine_with_pyvrp_does_not_order_trips_said_to_be_ordered(monkeypatch):
-    import service.solvers.local_search as module
+    import service.solvers.refine as module
 
     instance = uniform_instance(40, seed=13)
     start = local_search(instance, clarke_wright_trips(instance))  # ordered
@@ -279,7 +273,7 @@ def test_pyvrp_stops_earlier_before_the_deadline_on_larger_instances(monkeypatch
 def test_a_short_budget_goes_to_pyvrp_before_our_search_up_to_100_points():
     """With PyVRP fitting, our search stops three set-ups plus the stop reserve before
     the deadline (n <= 100); when PyVRP cannot fit, or above 100 points, it has it all."""
-    from service.solvers.local_search import _local_search_deadline, pyvrp_setup_s
+    from service.solvers.refine import _local_search_deadline, pyvrp_setup_s
 
     n50, n100, n200 = (
         uniform_instance(50, seed=10),

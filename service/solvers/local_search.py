@@ -1,4 +1,4 @@
-"""Deadline-aware local search on trips, and the `refine` entry point.
+"""Deadline-aware local search on trips.
 
 `local_search` is a granular first-node / best-move search in plain Python: for each
 point u on a work queue and each of its k nearest points v it evaluates
@@ -17,8 +17,7 @@ with a charge-power cap, the `limited` preset) a move must also not lengthen the
 mission time of PROBLEM.md section 4 (trips oriented and ordered as `order_trips` does).
 The result is ordered with `order_trips`.
 
-`refine_with_pyvrp` seeds PyVRP with the trips and runs it to the deadline; `refine`
-picks a method.
+How a deadline is shared between this search and PyVRP is `service.solvers.refine`.
 """
 
 from __future__ import annotations
@@ -33,15 +32,12 @@ import numpy as np
 
 from service.cancellation import cancelled
 from service.core.instance import Instance
-from service.core.trips import order_trips, trip_distances_m, trips_mission_time_s
+from service.core.trips import order_trips, trip_distances_m
 from service.solvers.neighbours import point_neighbours
 
 NUM_NEIGHBOURS = 10
 RANGE_GUARD_M = 1e-6
 MIN_GAIN_M = 1e-7
-REFINE_METHODS = ("auto", "numpy", "pyvrp")
-PYVRP_FIRST_MAX_POINTS = 100  # up to this size a short budget goes to PyVRP before our search
-COLD_START_MIN_S = 0.4  # below this much PyVRP time a warm start alone does better (measured)
 
 
 @dataclass
@@ -392,175 +388,4 @@ def total_distance_m(instance: Instance, trips) -> float:
     return float(trip_distances_m(instance, trips).sum()) if len(trips) else 0.0
 
 
-def refine_with_pyvrp(
-    instance: Instance,
-    trips,
-    deadline: float,
-    seed: int = 0,
-    patience_s: float | None = None,
-    setup=None,
-    ordered: bool = False,
-) -> list[list[int]]:
-    """Seed PyVRP with `trips`, run it until `deadline`; the better (mission time) of seed and
-    result, ordered by `order_trips` (`ordered`: the trips already are; not done again).
-
-    PyVRP's search stops `pyvrp_overrun_s` before the deadline, or earlier when its
-    slowest pass so far would run past that (`run_pyvrp(look_ahead=True)`), or after
-    `patience_s` without a better route (None: never). When too
-    little time is left to set PyVRP up, the seed comes back unchanged. `setup`
-    (pyvrp_adapter.PyvrpSetup) reuses an earlier run's PyVRP data and local search.
-    """
-    from service.solvers.pyvrp_adapter import run_pyvrp
-
-    seed_trips = [list(t) for t in trips] if ordered else order_trips(instance, trips)
-    search_deadline = pyvrp_stop(instance, deadline)
-    if not pyvrp_worthwhile(instance, search_deadline):
-        return seed_trips
-    run = run_pyvrp(
-        instance,
-        search_deadline,
-        seed=seed,
-        initial_routes=seed_trips,
-        patience_s=patience_s,
-        setup=setup,
-        look_ahead=True,
-    )
-    if run.trips is None:
-        return seed_trips
-    found = order_trips(instance, run.trips)
-    if trips_mission_time_s(instance, found) < trips_mission_time_s(instance, seed_trips):
-        return found
-    return seed_trips
-
-
-def pyvrp_overrun_s(n_points: int) -> float:
-    """How long before the deadline PyVRP's search must stop: it checks its stop between
-    iterations and then converts and checks the route. Measured from a Clarke-Wright start
-    (3-6 ms runs, 8 instances each): up to 0.9 / 1.9 / 3.7 / 4.7 ms late at n = 20 / 50 /
-    100 / 200. This is 1.5 / 2.25 / 3.5 ms at n = 20 / 50 / 100 and 3.5 ms from n = 100 up
-    (until session 12 a flat 3.5 ms, which kept PyVRP out of a 10 ms budget at n = 20).
-    Larger instances run later still (15-150 ms runs: median 2.1 / 4.2 / 7.3 ms, at most
-    7.3 / 10 / 33 ms at n = 200 / 500 / 1000), but there the planner's own reserve (per
-    point and a share of the budget) absorbs it: the large suite keeps every budget with
-    3.5 ms, and a reserve growing with n only cost PyVRP time (0.1-0.5 % longer missions)."""
-    return min(0.001 + 2.5e-5 * n_points, 0.0035)
-
-
-def pyvrp_stop(instance: Instance, deadline: float) -> float:
-    """When PyVRP's search must stop for its route to be back by `deadline`."""
-    return deadline - pyvrp_overrun_s(instance.n_points)
-
-
-def pyvrp_setup_s(n_points: int) -> float:
-    """PyVRP's set-up time (data, neighbours, operators), with margin. Measured median /
-    most: 0.7 / 1.3, 1.3 / 1.8, 2.3 / 3.0 and 5.0 / 5.9 ms at n = 20 / 50 / 100 / 200, ~35
-    ms at n = 1000, on an idle core. Up to n = 100: 0.5 ms + 35 us per point (1.2 / 2.25 /
-    4 ms); above, 1 ms + 50 us per point (the estimate at every size until session 12; the
-    tighter one let PyVRP overrun 300 ms budgets at n = 1000)."""
-    if n_points <= PYVRP_FIRST_MAX_POINTS:
-        return 0.0005 + 3.5e-5 * n_points
-    return 0.001 + 5e-5 * n_points
-
-
-def pyvrp_worthwhile(instance: Instance, deadline: float) -> bool:
-    """Enough time left to set PyVRP up and then search at least as long."""
-    return deadline - time.perf_counter() > 2.0 * pyvrp_setup_s(instance.n_points) and not cancelled()
-
-
-def refine(
-    instance: Instance,
-    trips,
-    deadline: float,
-    method: str = "auto",
-    seed: int = 0,
-    patience_s: float | None = None,
-) -> list[list[int]]:
-    """Improve feasible trips until `deadline`; returns ordered trips, never worse in mission time.
-
-    "numpy": our local search; "pyvrp": PyVRP seeded with the trips; "auto": our local
-    search to a local optimum, then PyVRP seeded with it for the time left when that
-    is long enough to pay for PyVRP's set-up (with 0.4 s or more, PyVRP first runs from
-    its own start for half of it, and the better route seeds the second half; up to 100
-    points our search stops early enough to leave PyVRP its minimum, see
-    `_local_search_deadline`). PyVRP stops early after `patience_s` without improvement
-    (None: it runs to the deadline).
-    """
-    if method not in REFINE_METHODS:
-        raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
-    if method == "pyvrp":
-        return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
-    improved = local_search(instance, trips, _local_search_deadline(instance, deadline, method), seed=seed)
-    if method == "auto":
-        setup = None
-        if cold_start_pays(instance, deadline):
-            from service.solvers.pyvrp_adapter import pyvrp_setup
-
-            setup = pyvrp_setup(instance, seed)  # one set-up for both halves
-            improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s, setup)
-        return refine_with_pyvrp(instance, improved, deadline, seed, patience_s, setup, ordered=True)
-    return improved
-
-
-def _local_search_deadline(instance: Instance, deadline: float, method: str) -> float:
-    """When our local search must stop. For "auto" up to `PYVRP_FIRST_MAX_POINTS` points,
-    early enough to leave PyVRP three times its set-up and its stop reserve, whenever
-    PyVRP fits at all: with 10 ms at n = 50 PyVRP then gets nearly all of it (1.4-2.3 %
-    shorter missions than our search's local optimum; at n = 1000 the same rule was
-    worse). With long budgets our search reaches its local optimum first, as before."""
-    n = instance.n_points
-    if method != "auto" or n > PYVRP_FIRST_MAX_POINTS:
-        return deadline
-    pyvrp_from = pyvrp_stop(instance, deadline)
-    if not pyvrp_worthwhile(instance, pyvrp_from):
-        return deadline  # PyVRP will not run: our search has it all
-    return pyvrp_from - 3.0 * pyvrp_setup_s(n)
-
-
-def cold_start_pays(instance: Instance, deadline: float) -> bool:
-    """Long budgets: half of PyVRP's time from its own start, then warm from the better route.
-
-    A warm start from Clarke-Wright + local search keeps its number of trips (one trip too
-    many at a corner base costs ~8 %), which PyVRP's own construction avoids; measured at
-    n = 100-200 with 1 s, the two halves give 0.4-0.7 % from the best known against 0.8-1.5 %
-    for the warm start alone. PyVRP's construction (~0.2 ms per point) cannot be cut short.
-    """
-    left_s = pyvrp_stop(instance, deadline) - time.perf_counter()
-    return left_s >= max(COLD_START_MIN_S, 8 * 2.5e-4 * instance.n_points) and not cancelled()
-
-
-def _better_of_a_cold_start(
-    instance: Instance,
-    trips: list[list[int]],
-    deadline: float,
-    seed: int,
-    patience_s: float | None,
-    setup=None,
-) -> list[list[int]]:
-    """PyVRP from its own start for half the time left; the better (mission time) of it and
-    `trips` (ordered, as `local_search` returns them), ordered."""
-    from service.solvers.pyvrp_adapter import run_pyvrp
-
-    now = time.perf_counter()
-    middle = now + (pyvrp_stop(instance, deadline) - now) / 2.0
-    run = run_pyvrp(instance, middle, seed=seed, patience_s=patience_s, setup=setup, look_ahead=True)
-    if run.trips is None:
-        return trips
-    cold = order_trips(instance, run.trips)
-    return cold if trips_mission_time_s(instance, cold) < trips_mission_time_s(instance, trips) else trips
-
-
-__all__ = [
-    "COLD_START_MIN_S",
-    "PYVRP_FIRST_MAX_POINTS",
-    "REFINE_METHODS",
-    "SearchStats",
-    "cold_start_pays",
-    "local_search",
-    "pyvrp_overrun_s",
-    "pyvrp_setup_s",
-    "pyvrp_stop",
-    "pyvrp_worthwhile",
-    "refine",
-    "refine_with_pyvrp",
-    "total_distance_m",
-]
+__all__ = ["SearchStats", "local_search", "total_distance_m"]

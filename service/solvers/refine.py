@@ -1,0 +1,174 @@
+"""How a refinement deadline is split between our local search and PyVRP.
+
+`refine` improves feasible trips until a deadline with one of `REFINE_METHODS`:
+"numpy" (our local search), "pyvrp" (PyVRP seeded with the trips) or "auto" (both:
+our search first, then PyVRP for the time left, and with a long budget also one PyVRP
+run from its own start). Every timing figure used here (PyVRP's set-up, how long before
+the deadline its search must stop, when a cold start pays) is read from
+`service.timing.TIMING`, where it is recorded with its measurement.
+"""
+
+from __future__ import annotations
+
+import time
+
+from service.cancellation import cancelled
+from service.core.instance import Instance
+from service.core.trips import order_trips, trips_mission_time_s
+from service.solvers.local_search import local_search
+from service.timing import TIMING
+
+REFINE_METHODS = ("auto", "numpy", "pyvrp")
+
+
+def refine(
+    instance: Instance,
+    trips,
+    deadline: float,
+    method: str = "auto",
+    seed: int = 0,
+    patience_s: float | None = None,
+) -> list[list[int]]:
+    """Improve feasible trips until `deadline` (time.perf_counter()); returns ordered trips,
+    never worse in mission time.
+
+    "numpy": our local search; "pyvrp": PyVRP seeded with the trips; "auto": our local
+    search (stopped early enough to leave PyVRP its minimum on small instances, see
+    `_local_search_deadline`), then PyVRP seeded with its result for the time left when
+    that pays for PyVRP's set-up. When `cold_start_pays`, PyVRP first runs from its own
+    start for half of that time and the better route seeds the second half. PyVRP stops
+    early after `patience_s` without improvement (None: it runs to the deadline).
+    """
+    if method not in REFINE_METHODS:
+        raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
+    if method == "pyvrp":
+        return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
+    improved = local_search(instance, trips, _local_search_deadline(instance, deadline, method), seed=seed)
+    if method == "auto":
+        setup = None
+        if cold_start_pays(instance, deadline):
+            from service.solvers.pyvrp_adapter import pyvrp_setup
+
+            setup = pyvrp_setup(instance, seed)  # one set-up for both halves
+            improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s, setup)
+        return refine_with_pyvrp(instance, improved, deadline, seed, patience_s, setup, ordered=True)
+    return improved
+
+
+def refine_with_pyvrp(
+    instance: Instance,
+    trips,
+    deadline: float,
+    seed: int = 0,
+    patience_s: float | None = None,
+    setup=None,
+    ordered: bool = False,
+) -> list[list[int]]:
+    """Seed PyVRP with `trips`, run it until `deadline`; the better (mission time) of seed and
+    result, ordered by `order_trips` (`ordered`: the trips already are; not done again).
+
+    PyVRP's search stops `pyvrp_overrun_s` before the deadline, or earlier when its
+    slowest pass so far would run past that (`run_pyvrp(look_ahead=True)`), or after
+    `patience_s` without a better route (None: never). When too little time is left to
+    set PyVRP up, the seed comes back unchanged. `setup` (pyvrp_adapter.PyvrpSetup)
+    reuses an earlier run's PyVRP data and local search.
+    """
+    from service.solvers.pyvrp_adapter import run_pyvrp
+
+    seed_trips = [list(t) for t in trips] if ordered else order_trips(instance, trips)
+    search_deadline = pyvrp_stop(instance, deadline)
+    if not pyvrp_worthwhile(instance, search_deadline):
+        return seed_trips
+    run = run_pyvrp(
+        instance,
+        search_deadline,
+        seed=seed,
+        initial_routes=seed_trips,
+        patience_s=patience_s,
+        setup=setup,
+        look_ahead=True,
+    )
+    if run.trips is None:
+        return seed_trips
+    found = order_trips(instance, run.trips)
+    if trips_mission_time_s(instance, found) < trips_mission_time_s(instance, seed_trips):
+        return found
+    return seed_trips
+
+
+def pyvrp_overrun_s(n_points: int) -> float:
+    """How long before the deadline PyVRP's search must stop: it checks its stop between
+    iterations and then converts and checks the route (`TIMING.pyvrp_overrun`)."""
+    return TIMING.pyvrp_overrun.s(n_points)
+
+
+def pyvrp_stop(instance: Instance, deadline: float) -> float:
+    """When PyVRP's search must stop for its route to be back by `deadline`."""
+    return deadline - pyvrp_overrun_s(instance.n_points)
+
+
+def pyvrp_setup_s(n_points: int) -> float:
+    """PyVRP's set-up time (data, neighbours, operators), with margin (`TIMING.pyvrp_setup_s`)."""
+    return TIMING.pyvrp_setup_s(n_points)
+
+
+def pyvrp_worthwhile(instance: Instance, deadline: float) -> bool:
+    """Enough time left to set PyVRP up and then search at least as long."""
+    return deadline - time.perf_counter() > 2.0 * pyvrp_setup_s(instance.n_points) and not cancelled()
+
+
+def _local_search_deadline(instance: Instance, deadline: float, method: str) -> float:
+    """When our local search must stop. For "auto" up to `TIMING.pyvrp_setup_small_max_points`
+    points, and whenever PyVRP fits at all, `TIMING.local_search_leaves_pyvrp_setups` PyVRP
+    set-ups before PyVRP's stop; otherwise (and for "numpy") at `deadline`."""
+    n = instance.n_points
+    if method != "auto" or n > TIMING.pyvrp_setup_small_max_points:
+        return deadline
+    pyvrp_from = pyvrp_stop(instance, deadline)
+    if not pyvrp_worthwhile(instance, pyvrp_from):
+        return deadline  # PyVRP will not run: our search has it all
+    return pyvrp_from - TIMING.local_search_leaves_pyvrp_setups * pyvrp_setup_s(n)
+
+
+def cold_start_pays(instance: Instance, deadline: float) -> bool:
+    """Whether PyVRP's time before its stop is long enough (`TIMING.pyvrp_cold_start_min_s`)
+    to run half of it from PyVRP's own start before the warm start from our search.
+
+    A warm start keeps its number of trips, which PyVRP's own construction can change;
+    that construction cannot be cut short.
+    """
+    left_s = pyvrp_stop(instance, deadline) - time.perf_counter()
+    return left_s >= TIMING.pyvrp_cold_start_min_s(instance.n_points) and not cancelled()
+
+
+def _better_of_a_cold_start(
+    instance: Instance,
+    trips: list[list[int]],
+    deadline: float,
+    seed: int,
+    patience_s: float | None,
+    setup=None,
+) -> list[list[int]]:
+    """PyVRP from its own start for half the time left; the better (mission time) of it and
+    `trips` (ordered, as `local_search` returns them), ordered."""
+    from service.solvers.pyvrp_adapter import run_pyvrp
+
+    now = time.perf_counter()
+    middle = now + (pyvrp_stop(instance, deadline) - now) / 2.0
+    run = run_pyvrp(instance, middle, seed=seed, patience_s=patience_s, setup=setup, look_ahead=True)
+    if run.trips is None:
+        return trips
+    cold = order_trips(instance, run.trips)
+    return cold if trips_mission_time_s(instance, cold) < trips_mission_time_s(instance, trips) else trips
+
+
+__all__ = [
+    "REFINE_METHODS",
+    "cold_start_pays",
+    "pyvrp_overrun_s",
+    "pyvrp_setup_s",
+    "pyvrp_stop",
+    "pyvrp_worthwhile",
+    "refine",
+    "refine_with_pyvrp",
+]
