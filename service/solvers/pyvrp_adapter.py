@@ -48,6 +48,7 @@ from service.core.trips import (
 from service.solvers.errors import SolverTimeout
 from service.solvers.integer_metric import leg_matrix, range_units
 from service.solvers.neighbours import point_neighbours
+from service.timing import TIMING
 
 DEFAULT_TIME_LIMIT_MS = 1000.0
 NUM_NEIGHBOURS = 50  # PyVRP's default granular neighbourhood
@@ -137,7 +138,7 @@ class _DeadlineAwareSearch:
     def __init__(self, ls: LocalSearch, deadline: float, n_points: int):
         self.ls = ls
         self.deadline = deadline
-        self.exhaustive_s = 2e-4 * n_points  # raised to the slowest pass seen
+        self.exhaustive_s = TIMING.pyvrp_exhaustive_pass.s(n_points)  # raised to the slowest pass seen
         self.slowest_pass_s = 0.0  # the slowest normal pass so far
 
     def __call__(self, solution: Solution, cost_evaluator, exhaustive: bool = False) -> Solution:

@@ -48,6 +48,7 @@ class TimingModel:
     pyvrp_setup_large: LinearMs
     pyvrp_setup_small_max_points: int
     local_search_leaves_pyvrp_setups: float
+    pyvrp_exhaustive_pass: LinearMs
     pyvrp_cold_start_min_ms: float
     pyvrp_cold_start_per_point_ms: float
     refine_patience_min_ms: float
@@ -98,6 +99,7 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
         pyvrp_setup_large=LinearMs(setup["large_fixed_ms"], setup["large_per_point_ms"]),
         pyvrp_setup_small_max_points=int(setup["small_max_points"]),
         local_search_leaves_pyvrp_setups=value("local_search_leaves_pyvrp_setups"),
+        pyvrp_exhaustive_pass=LinearMs(0.0, c["pyvrp_exhaustive_pass"]["per_point_ms"]),
         pyvrp_cold_start_min_ms=float(cold["min_ms"]),
         pyvrp_cold_start_per_point_ms=float(cold["per_point_ms"]),
         refine_patience_min_ms=float(patience["min_ms"]),
