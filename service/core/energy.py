@@ -56,6 +56,18 @@ class EnergyModel:
     def max_trip_distance_m(self) -> float:
         return self.uav.max_trip_distance_m
 
+    def trip_range_m(self, soc: float = 1.0) -> float:
+        """The longest trip (flight plus task hovers as distance) departing with `soc`: (soc - soc_min) E_full / (P(V)/V)."""
+        return (soc - self.uav.soc_min) * self.battery_j / self.joules_per_m
+
+    def task_hover_j(self, hover_s):
+        """Energy of hovering `hover_s` seconds at a task point, P(0) hover_s (no harvest)."""
+        return self.hover_power_w * np.asarray(hover_s, dtype=np.float64)
+
+    def hover_equivalent_m(self, hover_s):
+        """The flight distance that costs as much energy as hovering `hover_s` at a task point."""
+        return self.task_hover_j(hover_s) / self.joules_per_m
+
     def flight_energy_j(self, distance_m):
         """Energy flown over `distance_m` at the cruise speed."""
         return self.joules_per_m * np.asarray(distance_m, dtype=np.float64)
@@ -99,6 +111,6 @@ class EnergyModel:
         total = sum(recharge_s)
         return total if self.recharge_after_last_trip or not recharge_s else total - max(recharge_s)
 
-    def mission_time_s(self, distance_m, counted_recharge_s):
-        """Flight time over the total distance plus the counted recharge."""
-        return self.flight_time_s(distance_m) + counted_recharge_s
+    def mission_time_s(self, distance_m, counted_recharge_s, task_hover_s=0.0):
+        """Flight time over the total distance, the task hovers and the counted recharge."""
+        return self.flight_time_s(distance_m) + task_hover_s + counted_recharge_s
