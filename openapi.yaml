@@ -14,6 +14,7 @@ paths:
       summary: Plan a feasible route for one UAV
       operationId: post_route_route_post
       security:
+      - {}
       - HTTPBearer: []
       parameters:
       - name: format
@@ -46,8 +47,7 @@ paths:
               schema:
                 type: string
         '400':
-          description: Malformed JSON, or an output format this build cannot render (or that needs a missing
-            field)
+          description: Malformed JSON, or an output format this build cannot render
           content:
             application/json:
               schema:
@@ -77,7 +77,9 @@ paths:
               schema:
                 $ref: '#/components/schemas/ErrorBody'
         '422':
-          description: The request is invalid or cannot be routed; `field` and `point_indices` say where
+          description: 'The request is invalid or cannot be routed; `field` and `point_indices` say where.
+            Besides the schema, one cross-field rule: a geographic export (`format` geojson, plan or wpl,
+            or `include_geojson`) of an x/y request needs `origin` (422 naming `origin`)'
           content:
             application/json:
               schema:

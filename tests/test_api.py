@@ -378,7 +378,7 @@ def test_format_uses_service_formats_render(monkeypatch, client):
     module = types.ModuleType("service.formats")
     module.render = render
     monkeypatch.setitem(sys.modules, "service.formats", module)
-    response = client.post("/route?format=wpl", json=example())
+    response = client.post("/route?format=wpl", json=example(origin={"lat": 48.137, "lon": 11.575}))
     assert response.status_code == 200
     assert response.text == "QGC WPL 110\n"
     assert response.headers["content-type"].startswith("text/plain")
@@ -387,7 +387,7 @@ def test_format_uses_service_formats_render(monkeypatch, client):
 
 def test_format_unavailable_is_a_400(monkeypatch, client):
     monkeypatch.setitem(sys.modules, "service.formats", None)
-    response = client.post("/route?format=geojson", json=example())
+    response = client.post("/route?format=geojson", json=example(origin={"lat": 48.137, "lon": 11.575}))
     assert response.status_code == 400
     assert response.json()["field"] == "format"
 
@@ -439,6 +439,14 @@ def test_no_api_key_means_open(client):
     assert (
         client.post("/route", json=example(), headers={"Authorization": "Bearer anything"}).status_code == 200
     )
+    assert client.post("/route", json=example()).status_code == 200
+
+
+def test_the_spec_makes_the_api_key_optional(client):
+    """A generated client must not demand a key that a server without one never asks for."""
+    route = client.get("/openapi.json").json()["paths"]["/route"]["post"]
+    assert {} in route["security"] and {"HTTPBearer": []} in route["security"]
+    assert not any(p.get("in") == "header" and p.get("required") for p in route.get("parameters", []))
 
 
 # --- settings and CLI ---
@@ -494,7 +502,7 @@ def test_real_formats(client, fmt):
 def test_geographic_format_of_an_xy_request_needs_origin(client):
     pytest.importorskip("service.formats")
     response = client.post("/route?format=geojson", json=example())
-    assert response.status_code == 400
+    assert response.status_code == 422
     assert response.json()["field"] == "origin"
 
 

@@ -17,8 +17,8 @@ from geographiclib.geodesic import Geodesic
 
 from service.api.convert import request_to_instance
 from service.api.schemas import RouteRequest
-from service.cli import main as cli_main
 from service.api.solve import solve_classical as solve_request
+from service.cli import main as cli_main
 from service.core.geo import wgs84_to_local_m
 from service.formats import FORMATS, FormatError, render
 
@@ -344,11 +344,14 @@ def test_api_formats(client, tmp_path):
     assert answer.status_code == 200 and answer.json()["fileType"] == "Plan"
 
 
-def test_api_geographic_export_of_xy_without_origin_is_400_naming_origin(client):
+def test_api_geographic_export_of_xy_without_origin_is_422_naming_origin(client):
+    """A cross-field rule of a schema-valid request: 422 (as every invalid field), not 400."""
     payload = xy_payload(decoding="greedy")
     del payload["origin"]
     assert client.post("/route", json=payload).status_code == 200  # plain JSON needs no origin
     for fmt in ("geojson", "plan", "wpl"):
         answer = client.post(f"/route?format={fmt}", json=payload)
-        assert answer.status_code == 400
-        assert "origin" in answer.json()["error"]
+        assert answer.status_code == 422 and answer.json()["field"] == "origin"
+        assert f"format={fmt}" in answer.json()["error"] and '"origin": {"lat"' in answer.json()["error"]
+    answer = client.post("/route", json={**payload, "include_geojson": True})
+    assert answer.status_code == 422 and answer.json()["field"] == "origin"

@@ -2,15 +2,19 @@
 
 Cases generated from `openapi.yaml` (schema-valid ones, and schema-violating ones for
 POST /route) go through the real app and its lifespan (TestClient, learned planner when it
-loads). Every response must pass schemathesis's checks: no 5xx, a documented status code and
-content type, a body that matches the response schema, schema-violating input rejected.
+loads). Every response must pass every schemathesis check, none excluded: no 5xx, a documented
+status code and content type, a body that matches the response schema, schema-violating input
+rejected, schema-valid input accepted, authentication enforced where the spec requires it.
 
-Two checks are replaced by ones that fit this API:
-- `positive_data_acceptance`: a schema-valid request can still be unroutable (a point out of
-  range, a UAV that cannot fly, a charger that cannot recharge it): API.md makes those a 422
-  naming the field; we check exactly that instead.
-- `ignored_auth` re-sends cases through schemathesis's own transport; the app here runs with
-  an API key and every case is also sent without it, which must be a 401.
+The spec says what a check needs to know (schemathesis.toml-style settings in `CONFIG`):
+- a schema-valid request can still be unroutable (a point out of range, a UAV that cannot fly,
+  a charger that cannot recharge it) or break the one cross-field rule (a geographic export of
+  an x/y request without `origin`): API.md makes those a 422 naming the field, so 422 is an
+  accepted answer to positive data on POST /route, and the field is checked here too;
+- /readyz answers 503 while the server is not ready (its documented answer, not a fault);
+- the API key is optional in the spec (`security: [{}, HTTPBearer]`: only a server configured
+  with a key asks for it); the app here runs with a key, and every schema-valid case is also
+  sent without it, which must be a 401.
 
 Budget: `UAV_ROUTE_FUZZ_EXAMPLES` examples per operation and mode (default 60; CI-sized).
 Generated latency budgets are capped at 50 ms so that a run stays well under a minute.
@@ -27,7 +31,6 @@ from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, event, given, settings
 from schemathesis.core.parameters import ParameterLocation
 from schemathesis.generation.modes import GenerationMode
-from schemathesis.specs.openapi import checks as openapi_checks
 
 from service.api.app import create_app
 from service.api.settings import Settings
@@ -36,8 +39,21 @@ EXAMPLES = int(os.environ.get("UAV_ROUTE_FUZZ_EXAMPLES", "60"))
 API_KEY = "fuzz-key-0123456789"
 AUTH = {"Authorization": f"Bearer {API_KEY}"}
 MAX_BUDGET_MS = 50.0
-EXCLUDED_CHECKS = [openapi_checks.positive_data_acceptance, openapi_checks.ignored_auth]
-SCHEMA = schemathesis.openapi.from_path(REPO / "openapi.yaml")
+CONFIG = schemathesis.Config.from_dict(
+    {
+        "operations": [
+            {
+                "include-path": "/route",
+                "checks": {"positive_data_acceptance": {"expected-statuses": ["2xx", "422"]}},
+            },
+            {  # 503 is /readyz's documented "not ready" (degraded mode), not a server fault
+                "include-path": "/readyz",
+                "checks": {"not_a_server_error": {"expected-statuses": ["2xx", "3xx", "4xx", "503"]}},
+            },
+        ]
+    }
+)
+SCHEMA = schemathesis.openapi.from_path(REPO / "openapi.yaml", config=CONFIG)
 FUZZ_SETTINGS = settings(
     max_examples=EXAMPLES,
     deadline=None,
@@ -106,10 +122,12 @@ def fuzz(client: TestClient, case) -> None:
     # a case whose headers were broken on purpose keeps them (a 401 is then the right answer)
     response = send(client, case, "generated" if negative and header_negated(case) else "valid")
     event(f"HTTP {response.status_code}")  # pytest --hypothesis-show-statistics shows the mix
-    case.validate_response(response, excluded_checks=EXCLUDED_CHECKS)
+    case.validate_response(response)
     assert response.status_code < 500, response.text
     if response.status_code >= 400:
         assert_clean_error(response)
+    if not negative and response.status_code == 422:  # unroutable, or the cross-field rule
+        assert response.json()["field"], response.text
     if not negative and case.operation.path == "/route":
         assert response.status_code in (200, 400, 413, 422), response.text
         unauthenticated = send(client, case, "none")
@@ -139,11 +157,7 @@ def test_fuzz_probes(client, path):
     @settings(FUZZ_SETTINGS, max_examples=min(EXAMPLES, 10))
     @given(case=operation.as_strategy(GenerationMode.POSITIVE))
     def run(case):
-        response = send(client, case)
-        excluded = list(EXCLUDED_CHECKS)
-        if path == "/readyz" and response.status_code == 503:  # degraded mode: documented, not a fault
-            excluded.append(openapi_checks.not_a_server_error)
-        case.validate_response(response, excluded_checks=excluded)
+        case.validate_response(send(client, case))
 
     run()
 
@@ -165,4 +179,4 @@ def test_every_format_matches_the_response_schema(client, fmt):
     case = ROUTE.Case(body=body, query={"format": fmt}, media_type="application/json")
     response = send(client, case)
     assert response.status_code == 200, response.text
-    case.validate_response(response, excluded_checks=EXCLUDED_CHECKS)
+    case.validate_response(response)

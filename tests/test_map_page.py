@@ -107,7 +107,7 @@ def test_export_refusals_name_the_field(client):
     answer = client.post(
         "/web/export?format=wpl", json={"request": no_origin, "route": [0, 1, 0, 2, 0, 3, 0]}
     )
-    assert answer.status_code == 400 and answer.json()["field"] == "origin"
+    assert answer.status_code == 422 and answer.json()["field"] == "origin"
     broken = client.post(
         "/web/export?format=plan", json={"request": {**request, "points": []}, "route": [0, 0]}
     )

@@ -52,6 +52,11 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
         components.update(response_schema.pop("$defs", {}))
         components[model.__name__] = response_schema
     schema["components"]["schemas"] = dict(sorted(components.items()))
+    # The API key is optional: only a server configured with one asks for it (401 without it), so
+    # the spec offers "no credentials" beside the bearer scheme instead of requiring the header.
+    route = schema.get("paths", {}).get("/route", {}).get("post")
+    if route is not None and route.get("security"):
+        route["security"] = [{}, *(s for s in route["security"] if s)]
     app.openapi_schema = schema
     return schema
 

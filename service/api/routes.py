@@ -40,12 +40,14 @@ FORMAT_MEDIA_TYPES = {
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorBody, "description": text}
     for code, text in {
-        400: "Malformed JSON, or an output format this build cannot render (or that needs a missing field)",
+        400: "Malformed JSON, or an output format this build cannot render",
         401: "API key missing or wrong (only when the server has one configured)",
         408: "The request body did not arrive in time",
         413: "Request body larger than the configured limit",
         415: "Content-Type is not JSON",
-        422: "The request is invalid or cannot be routed; `field` and `point_indices` say where",
+        422: "The request is invalid or cannot be routed; `field` and `point_indices` say where. "
+        "Besides the schema, one cross-field rule: a geographic export (`format` geojson, plan or "
+        "wpl, or `include_geojson`) of an x/y request needs `origin` (422 naming `origin`)",
         503: "The service has not finished starting",
     }.items()
 }
@@ -136,9 +138,27 @@ async def _read_limited(request: Request, limit: int) -> bytes:
     return b"".join(chunks)
 
 
+GEOGRAPHIC_FORMATS = ("geojson", "plan", "wpl")
+
+
+def _check_export_fields(fmt: str, request: RouteRequest, parsed: ParsedRequest) -> None:
+    """The cross-field rule of the schema, before any planning: a geographic export of an x/y
+    request needs its `origin` (422 naming it, as for any other invalid field)."""
+    exports = [f"format={fmt}"] if fmt in GEOGRAPHIC_FORMATS else []
+    exports += ["include_geojson"] if request.include_geojson else []
+    if exports and not parsed.frame.geographic and parsed.frame.origin_deg is None:
+        raise ApiError(
+            422,
+            f"origin: {' and '.join(exports)} of an x/y request needs `origin`, the base station's WGS84 "
+            'position, e.g. "origin": {"lat": 48.137, "lon": 11.575} (x east, y north of it in metres)',
+            "missing_origin",
+            "origin",
+        )
+
+
 def _render(fmt: str, body: dict[str, Any], parsed: ParsedRequest) -> tuple[bytes, str]:
-    """service.formats.render, imported lazily: 400 when unavailable or when the request lacks what
-    the format needs (e.g. `origin` for a geographic export of an x/y request; `field` names it)."""
+    """service.formats.render, imported lazily: 400 when unavailable, 422 when the request lacks what
+    the format needs (`field` names it; `_check_export_fields` refuses the known case before planning)."""
     field = "format" if fmt != "json" else "include_geojson"
     try:
         from service.formats import render
@@ -151,7 +171,7 @@ def _render(fmt: str, body: dict[str, Any], parsed: ParsedRequest) -> tuple[byte
     except (ValueError, LookupError, NotImplementedError) as err:
         at_fault = getattr(err, "field", None)
         if at_fault and at_fault != "format":
-            raise ApiError(400, f"{at_fault}: {err} (format={fmt})", "format_input", at_fault) from None
+            raise ApiError(422, f"{at_fault}: {err} (format={fmt})", "format_input", at_fault) from None
         raise ApiError(400, f"cannot render format {fmt!r}: {err}", "format_unavailable", field) from None
     if isinstance(content, (dict, list)):
         text: str | bytes = json.dumps(content, allow_nan=False)
@@ -246,6 +266,7 @@ def _route(
         raise ApiError(
             422, "the uav/charger parameters are out of any usable range", "invalid_instance"
         ) from None
+    _check_export_fields(fmt, request, parsed)
     budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
     if budget_ms > settings.max_budget_ms:
         raise ApiError(

@@ -99,8 +99,11 @@ def export_sync(raw: bytes, fmt: str, max_points: int) -> tuple[bytes, str]:
 
     try:
         content, media_type = render(fmt, body, parsed.instance, parsed.frame)
-    except FormatError as err:
-        raise ApiError(400, str(err), "format_unavailable", err.field) from None
+    except FormatError as err:  # a field the format needs (`origin` of an x/y request): 422, as /route
+        status = 422 if err.field == "origin" else 400
+        raise ApiError(
+            status, str(err), "missing_origin" if status == 422 else "format_unavailable", err.field
+        ) from None
     if not isinstance(content, str):
         content = json.dumps(content, allow_nan=False, indent=2)
     return content.encode("utf-8"), media_type
