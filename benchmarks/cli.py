@@ -3,10 +3,12 @@
 Suites set the defaults; every flag overrides its part:
 
 - `tables` (default): route quality against wall time at the paper's sizes: n = 20, 50, 100,
-  150, 200, all four sets, presets paper and limited, every method, auto/OR-Tools/PyVRP at
-  10/50/200/1000 ms, OR-Tools and PyVRP also at 10 s on the first instances of each cell;
-- `large`: the same for large missions: n = 500, 1000, uniform and clustered, greedy, auto
-  and PyVRP at 100 and 300 ms, Clarke-Wright with and without our local search;
+  150, 200, all four sets, presets paper and limited, every method, auto/OR-Tools/PyVRP and
+  the peers HGS/VROOM/ALNS at 10/50/200/1000 ms, all but auto also at 10 s on the first
+  instances of each cell;
+- `large`: the same for large missions: n = 500, 1000, uniform and clustered, greedy, auto,
+  PyVRP, HGS, VROOM and ALNS at 100 and 300 ms, Clarke-Wright with and without our local
+  search;
 - `quick`: a smoke run of `tables`: n = 20 and 50, one instance per cell, budgets 10 and
   50 ms, no 10 s runs;
 - `policy`: the learned policy on its own (greedy, multistart over the 8 symmetries) against
@@ -32,12 +34,24 @@ import time
 from importlib import metadata
 from pathlib import Path
 
+PEERS = ["hgs", "vroom", "alns"]  # benchmarks/peers; skipped with a message when not installed
 SUITES = {
     "tables": {
         "sizes": [20, 50, 100, 150, 200],
         "sets": ["uniform-centre", "uniform-corner", "uniform-inside", "clustered"],
         "presets": ["paper", "limited"],
-        "methods": ["greedy", "sample", "beam", "multistart", "auto", "cw", "cw+ls", "ortools", "pyvrp"],
+        "methods": [
+            "greedy",
+            "sample",
+            "beam",
+            "multistart",
+            "auto",
+            "cw",
+            "cw+ls",
+            "ortools",
+            "pyvrp",
+            *PEERS,
+        ],
         "budgets": [10, 50, 200, 1000],
         "long_budget_ms": 10000,
         "instances": 3,
@@ -48,7 +62,7 @@ SUITES = {
         "sizes": [500, 1000],
         "sets": ["uniform-centre", "clustered"],
         "presets": ["paper", "limited"],
-        "methods": ["greedy", "auto", "cw", "cw+ls", "pyvrp"],
+        "methods": ["greedy", "auto", "cw", "cw+ls", "pyvrp", *PEERS],
         "budgets": [100, 300],
         "long_budget_ms": 0,
         "instances": 3,
@@ -78,7 +92,18 @@ SUITES = {
         "long_instances": 0,
     },
 }
-VERSIONED = ("numpy", "onnxruntime", "pyvrp", "ortools", "fastapi", "uvicorn", "matplotlib")
+VERSIONED = (
+    "numpy",
+    "onnxruntime",
+    "pyvrp",
+    "ortools",
+    "hygese",
+    "pyvroom",
+    "alns",
+    "fastapi",
+    "uvicorn",
+    "matplotlib",
+)
 
 
 def _csv_list(kind):
@@ -95,11 +120,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--methods",
         type=_csv_list(str),
         default=None,
-        help="families: greedy,sample,beam,multistart,auto,cw,cw+ls,ortools,pyvrp",
+        help="families: greedy,sample,beam,multistart,auto,cw,cw+ls,ortools,pyvrp,hgs,vroom,alns",
     )
-    parser.add_argument("--budgets", type=_csv_list(float), default=None, help="ms, for auto/ortools/pyvrp")
     parser.add_argument(
-        "--long-budget-ms", type=float, default=None, help="extra OR-Tools/PyVRP budget (0: none)"
+        "--budgets", type=_csv_list(float), default=None, help="ms, for auto/ortools/pyvrp/hgs/vroom/alns"
+    )
+    parser.add_argument(
+        "--long-budget-ms", type=float, default=None, help="extra budget for all but auto (0: none)"
     )
     parser.add_argument(
         "--instances", type=int, default=None, help="instances per (preset, size, set), n <= 100"
@@ -181,7 +208,7 @@ def command_line(args: argparse.Namespace) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from benchmarks.harness import BenchmarkFailure, default_log, run_methods, summarise
     from benchmarks.instances import SIDE_M, instance_grid
-    from benchmarks.methods import Runner, build_methods
+    from benchmarks.methods import Runner, build_methods, unavailable
     from benchmarks.report import write_outputs
 
     config = resolve(args)
@@ -208,6 +235,10 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             methods = [m for m in methods if not m.is_policy]
+    missing = unavailable(methods)
+    for reason in missing.values():
+        print(f"bench: {reason}; skipped", file=sys.stderr)
+    methods = [m for m in methods if m.family not in missing]
     order = [m.name for m in methods]
     budget_s = sum((m.budget_ms or 0.0) / 1000 * sum(m.applies_to(b) for b in instances) for m in methods)
     default_log(

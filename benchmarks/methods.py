@@ -30,9 +30,10 @@ def unshared(instance):
 
 
 POLICY_FAMILIES = ("greedy", "sample", "beam", "multistart", "auto")
-CLASSICAL_FAMILIES = ("cw", "cw+ls", "ortools", "pyvrp")
+PEER_FAMILIES = ("hgs", "vroom", "alns")  # benchmarks/peers: not in the service
+CLASSICAL_FAMILIES = ("cw", "cw+ls", "ortools", "pyvrp", *PEER_FAMILIES)
 FAMILIES = POLICY_FAMILIES + CLASSICAL_FAMILIES
-BUDGETED_FAMILIES = ("auto", "ortools", "pyvrp")
+BUDGETED_FAMILIES = ("auto", "ortools", "pyvrp", *PEER_FAMILIES)
 PAPER_SAMPLES = 1280
 PAPER_BEAM_WIDTH = 1000
 
@@ -85,6 +86,18 @@ def build_methods(
         if long_budget_ms and family != "auto" and float(long_budget_ms) not in map(float, budgets_ms):
             methods.append(Method(family, float(long_budget_ms), long_instances))
     return methods
+
+
+def unavailable(methods: list[Method]) -> dict[str, str]:
+    """Peer families among `methods` whose package is missing here, each with why."""
+    from benchmarks.peers import missing_package
+
+    found = {}
+    for family in dict.fromkeys(m.family for m in methods if m.family in PEER_FAMILIES):
+        reason = missing_package(family)
+        if reason:
+            found[family] = reason
+    return found
 
 
 @dataclass
@@ -210,6 +223,10 @@ class Runner:
                 from service.solvers.pyvrp_adapter import solve_pyvrp
 
                 route = solve_pyvrp(instance, time_limit_ms=method.budget_ms, seed=bench.index)
+            elif method.family in PEER_FAMILIES:
+                from benchmarks.peers import solve_peer
+
+                route = solve_peer(method.family, instance, method.budget_ms, seed=bench.index)
             else:
                 raise ValueError(f"unknown classical method {method.family!r}")
         except SolverTimeout as err:

@@ -23,8 +23,11 @@ COLOURS = {
     "cw+ls": "#444444",
     "ortools": "#ff7f0e",
     "pyvrp": "#8c564b",
+    "hgs": "#e377c2",
+    "vroom": "#bcbd22",
+    "alns": "#006400",
 }
-MARKERS = {"auto": "o", "ortools": "s", "pyvrp": "^"}
+MARKERS = {"auto": "o", "ortools": "s", "pyvrp": "^", "hgs": "v", "vroom": "P", "alns": "X"}
 
 
 def pareto_front(points: list[tuple[float, float]]) -> list[tuple[float, float]]:

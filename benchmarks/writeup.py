@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import csv
 import re
-import statistics
 from collections import defaultdict
 from pathlib import Path
 
@@ -28,7 +27,31 @@ PAPER = {
     200: {"OR-Tools": (None, 1000.0), "CW": (5.300, 0.343), "Greedy": (5.217, 0.006), "Sample": (5.097, 0.94), "BS": (5.142, 0.253)},
 }  # fmt: skip
 PAPER_SOLVED = {150: {"OR-Tools": 69}, 200: {"OR-Tools": 0}}
-OURS = {"OR-Tools": "ortools@1000ms", "CW": "cw", "Greedy": "greedy", "Sample": "sample", "BS": "beam"}
+# The paper's other baselines in the same tables; PSO and ACO are not run here (benchmarks/notes.md says why).
+PAPER_BASELINES = {
+    20: {"PSO": (2.386, 16.3), "ACO": (2.456, 2.86), "ALNS": (2.392, 12.1)},
+    50: {"PSO": (3.286, 40.66), "ACO": (3.397, 11.41), "ALNS": (3.331, 24.81)},
+    100: {"PSO": (4.506, 82.4), "ACO": (4.589, 35.49), "ALNS": (4.458, 142.0)},
+    150: {"PSO": (5.464, 126.9), "ACO": (5.494, 77.7), "ALNS": (5.506, 295.8)},
+    200: {"PSO": (6.250, 172.8), "ACO": (6.331, 148.7), "ALNS": (5.728, 1038.0)},
+}  # fmt: skip
+# Rows of the paper-layout tables: the paper's methods in its order, then the ones it lacks.
+# (label, the paper's name or None, our method in suite `tables` or None)
+PAPER_LAYOUT = (
+    ("OR-Tools (ours: 1 s)", "OR-Tools", "ortools@1000ms"),
+    ("Clarke-Wright", "CW", "cw"),
+    ("PSO (not run here)", "PSO", None),
+    ("ACO (not run here)", "ACO", None),
+    ("ALNS (ours: `alns` library, 1 s)", "ALNS", "alns@1000ms"),
+    ("policy, greedy", "Greedy", "greedy"),
+    ("policy, sampling 1280", "Sample", "sample"),
+    ("policy, beam 1000", "BS", "beam"),
+    ("`auto` @ 1 s", None, "auto@1000ms"),
+    ("Clarke-Wright + our local search", None, "cw+ls"),
+    ("PyVRP @ 1 s", None, "pyvrp@1000ms"),
+    ("HGS-CVRP @ 1 s", None, "hgs@1000ms"),
+    ("VROOM @ 1 s", None, "vroom@1000ms"),
+)
 
 
 def read_csv(path: Path) -> list[dict]:
@@ -36,61 +59,128 @@ def read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(handle))
 
 
-def paper_comparison(raw: list[dict], preset: str = "paper") -> str:
-    """Paper-style gaps (mean cost over the best method's mean cost, minus one) side by side.
+def paper_costs(n: int) -> dict[str, tuple[float | None, float]]:
+    """The paper's (mean cost h, mean time s) of every method it reports at size n."""
+    return {**PAPER.get(n, {}), **PAPER_BASELINES.get(n, {})}
 
-    Ours over the instances on which all five mapped methods found a route, so the means
-    are over the same instances, as the paper's are.
+
+def _seconds(value: float) -> str:
+    """'0.008', '0.247', '1.00', '8.71', '342': seconds at a precision that fits the value."""
+    return f"{value:.0f}" if value >= 100 else f"{value:.2f}" if value >= 1 else f"{value:.3f}"
+
+
+def paper_layout_tables(summary: list[dict], preset: str = "paper") -> str:
+    """The paper's Tables 'small' and 'large' with ours beside them: two tables (gap to the
+    best known, mean time per instance), a row per method in the paper's order and then the
+    ones it lacks, the paper's column and ours at each size; empty without our sizes.
+
+    The paper's gap is a method's mean cost over the best mean cost in its table at that
+    size, minus one (it gives no per-instance figures); ours is the mean over instances of
+    each route's gap to the best route any method of the run found (the gap everywhere else
+    here). Absolute costs do not compare: the paper does not give its map size.
     """
-    times: dict[tuple[int, str], dict[tuple, float]] = defaultdict(dict)
-    walls: dict[tuple[int, str], list[float]] = defaultdict(list)
-    for r in raw:
-        if r["preset"] != preset or r["method"] not in OURS.values():
-            continue
-        n = int(r["n"])
-        walls[(n, r["method"])].append(float(r["wall_ms"]))
-        if r["solved"] == "True":
-            times[(n, r["method"])][(r["set_name"], r["index"])] = float(r["mission_time_s"])
-    lines = [
-        "| n | method | paper: cost (h) | paper: gap | paper: time (s) | ours: cost (h) | ours: gap | ours: time (s) | ours: solved |",
-        "|---:|---|---:|---:|---:|---:|---:|---:|---:|",
+    ours = {
+        (int(r["n"]), r["method"]): r for r in summary if r["preset"] == preset and r["set_name"] == "all"
+    }
+    sizes = [n for n in PAPER if any(key[0] == n for key in ours)]
+    if not sizes:
+        return ""
+    head = "| method | " + " | ".join(f"n = {n}: paper | ours" for n in sizes) + " |"
+    rule = "|---|" + "---:|---:|" * len(sizes)
+    gap_lines = [f"**Mean gap to the best known (preset `{preset}`): the paper's, ours**", "", head, rule]
+    time_lines = [
+        f"**Mean time per instance, seconds (preset `{preset}`): the paper's, ours**",
+        "",
+        head,
+        rule,
     ]
-    for n, methods in PAPER.items():
-        if not any(key[0] == n for key in walls):
-            continue
-        costs = {name: c for name, (c, _) in methods.items() if c is not None}
-        best_paper = min(costs.values())
-        ours = {name: times.get((n, OURS[name]), {}) for name in methods}
-        present = [name for name in methods if walls.get((n, OURS[name]))]
-        common = set.intersection(*(set(ours[name]) for name in present if ours[name])) if present else set()
-        means = {
-            name: statistics.fmean(ours[name][k] for k in common) / 3600
-            for name in present
-            if common and ours[name]
-        }
-        best_ours = min(means.values()) if means else None
-        for name, (cost, wall_s) in methods.items():
-            method = OURS[name]
-            paper_cost = f"{cost:.3f}" if cost is not None else "—"
-            paper_gap = (
-                "best" if cost == best_paper else (f"+{100 * (cost / best_paper - 1):.2f} %" if cost else "—")
-            )
-            solved_paper = PAPER_SOLVED.get(n, {}).get(name)
-            paper_time = f"{wall_s:g}" + (f" ({solved_paper}/100 solved)" if solved_paper is not None else "")
-            if name in means:
-                our_cost = f"{means[name]:.3f}"
-                our_gap = (
-                    "best" if means[name] == best_ours else f"+{100 * (means[name] / best_ours - 1):.2f} %"
-                )
+    for label, paper_name, method in PAPER_LAYOUT:
+        gaps, times = [], []
+        for n in sizes:
+            costs = paper_costs(n)
+            if paper_name is None:
+                gaps.append("")
+                times.append("")
             else:
-                our_cost = our_gap = "—"
-            wall = walls.get((n, method))
-            our_time = f"{statistics.fmean(wall) / 1000:.3g}" if wall else "not run"
-            solved = f"{len(ours[name])}/{len(wall)}" if wall else ""
-            lines.append(
-                f"| {n} | {name} (ours: `{method}`) | {paper_cost} | {paper_gap} | {paper_time} | "
-                f"{our_cost} | {our_gap} | {our_time} | {solved} |"
+                best = min(c for c, _ in costs.values() if c is not None)
+                cost, wall_s = costs[paper_name]
+                solved = PAPER_SOLVED.get(n, {}).get(paper_name)
+                mark = f" [{solved}/100]" if solved is not None else ""
+                gaps.append(("—" if cost is None else f"{100 * (cost / best - 1):.2f} %") + mark)
+                times.append(_seconds(wall_s))
+            r = ours.get((n, method)) if method else None
+            if r is None:
+                gaps.append("not run" if method is None else "")
+                times.append("")
+                continue
+            unsolved = int(r["instances"]) - int(r["solved"])
+            gap = f"{float(r['mean_gap_pct']):.2f} %" if r["mean_gap_pct"] else "—"
+            gaps.append(gap + (f" [{r['solved']}/{r['instances']}]" if unsolved else ""))
+            times.append(_seconds(float(r["mean_wall_ms"]) / 1000.0))
+        gap_lines.append(f"| {label} | " + " | ".join(gaps) + " |")
+        time_lines.append(f"| {label} | " + " | ".join(times) + " |")
+    return "\n".join([*gap_lines, "", *time_lines]) + "\n"
+
+
+LEADER_FAMILIES = ("auto", "ortools", "pyvrp", "hgs", "vroom", "alns")  # the methods given a budget
+LABELS = {
+    "auto": "`auto`",
+    "ortools": "OR-Tools",
+    "pyvrp": "PyVRP",
+    "hgs": "HGS",
+    "vroom": "VROOM",
+    "alns": "ALNS",
+}
+TIE_PCT = 0.005
+
+
+def leaders_table(results: Path, preset: str = "paper") -> str:
+    """For every budget and size of suites `tables` and `large`, which budgeted method leads:
+    the lowest mean gap among those that solved every instance of the cell (within 0.005
+    points: level), with its mean wall time, then the next one. Empty when neither suite ran."""
+    cells: dict[tuple[float, int], list[dict]] = defaultdict(list)
+    for suite in ("tables", "large"):
+        path = results / suite / "summary.csv"
+        if not path.is_file():
+            continue
+        for r in read_csv(path):
+            if r["preset"] == preset and r["set_name"] == "all" and r["family"] in LEADER_FAMILIES:
+                cells[(float(r["budget_ms"]), int(r["n"]))].append(r)
+    if not cells:
+        return ""
+    sizes = sorted({n for _, n in cells})
+    lines = [
+        f"**Who leads at each budget (preset `{preset}`)**: the budgeted method with the lowest mean "
+        "gap to the best known, its mean wall time in brackets; then the next one",
+        "",
+        "| budget | " + " | ".join(f"n = {n}" for n in sizes) + " |",
+        "|---|" + "---|" * len(sizes),
+    ]
+    for budget in sorted({b for b, _ in cells}):
+        row = []
+        for n in sizes:
+            members = [r for r in cells.get((budget, n), []) if r["solved"] == r["instances"]]
+            members.sort(key=lambda r: float(r["mean_gap_pct"]))
+            if not members:
+                row.append("")
+                continue
+            best = float(members[0]["mean_gap_pct"])
+            level = [r for r in members if float(r["mean_gap_pct"]) - best <= TIE_PCT]
+            text = " = ".join(
+                f"{LABELS[r['family']]} {float(r['mean_gap_pct']):.2f} % ({wall_range_ms([float(r['mean_wall_ms'])])})"
+                for r in level
             )
+            if len(members) > len(level):
+                after = members[len(level)]
+                text += f"; then {LABELS[after['family']]} {float(after['mean_gap_pct']):.2f} %"
+            row.append(text)
+        lines.append(f"| {budget:g} ms{' ‡' if budget >= 10000 else ''} | " + " | ".join(row) + " |")
+    lines += [
+        "",
+        "Level (=): within 0.005 points. A method with an unsolved instance in the cell is left out "
+        "of it. ‡: on one instance per preset and size, the sets in turn. A wall time above the "
+        "budget is an overrun (the share of runs within the budget is in the wall-time tables).",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -98,14 +188,26 @@ def paper_comparison(raw: list[dict], preset: str = "paper") -> str:
 HEADLINE_ROWS = (
     ("`auto` @ 10 ms", "auto@10ms", None),
     ("PyVRP @ 10 ms", "pyvrp@10ms", None),
+    ("HGS @ 10 ms", "hgs@10ms", None),
+    ("VROOM @ 10 ms", "vroom@10ms", None),
+    ("ALNS @ 10 ms", "alns@10ms", None),
     ("`auto` @ 50 ms (100 ms at n ≥ 500)", "auto@50ms", "auto@100ms"),
     ("PyVRP @ 50 ms (100 ms at n ≥ 500)", "pyvrp@50ms", "pyvrp@100ms"),
+    ("HGS @ 50 ms (100 ms at n ≥ 500)", "hgs@50ms", "hgs@100ms"),
+    ("VROOM @ 50 ms (100 ms at n ≥ 500)", "vroom@50ms", "vroom@100ms"),
+    ("ALNS @ 50 ms (100 ms at n ≥ 500)", "alns@50ms", "alns@100ms"),
     ("OR-Tools @ 50 ms", "ortools@50ms", None),
     ("`auto` @ 200 ms (300 ms at n ≥ 500)", "auto@200ms", "auto@300ms"),
     ("PyVRP @ 200 ms (300 ms at n ≥ 500)", "pyvrp@200ms", "pyvrp@300ms"),
+    ("HGS @ 200 ms (300 ms at n ≥ 500)", "hgs@200ms", "hgs@300ms"),
+    ("VROOM @ 200 ms (300 ms at n ≥ 500)", "vroom@200ms", "vroom@300ms"),
+    ("ALNS @ 200 ms (300 ms at n ≥ 500)", "alns@200ms", "alns@300ms"),
     ("OR-Tools @ 200 ms", "ortools@200ms", None),
     ("`auto` @ 1000 ms", "auto@1000ms", None),
     ("PyVRP @ 1000 ms", "pyvrp@1000ms", None),
+    ("HGS @ 1000 ms", "hgs@1000ms", None),
+    ("VROOM @ 1000 ms", "vroom@1000ms", None),
+    ("ALNS @ 1000 ms", "alns@1000ms", None),
     ("OR-Tools @ 1000 ms", "ortools@1000ms", None),
     ("Clarke-Wright + our local search", "cw+ls", "cw+ls"),
     ("policy alone, multistart", "multistart", None),
@@ -159,16 +261,17 @@ def headline_table(results: Path, preset: str = "paper") -> str:
     return "\n".join(lines) + "\n"
 
 
+def _short(value: float) -> str:
+    return f"{value:.2g}" if value < 10 else f"{value:.0f}"
+
+
 def wall_range_ms(walls: list[float]) -> str:
-    """'2.9-9.3 ms', '191-289 ms', '0.43-4.2 s': the span of a row's mean wall times."""
-
-    def short(value: float) -> str:
-        return f"{value:.2g}" if value < 10 else f"{value:.0f}"
-
+    """'2.9-9.3 ms', '191-289 ms', '0.43-4.2 s': the span of a row's mean wall times ('52 ms' alone)."""
     low, high = min(walls), max(walls)
-    if high >= 2000:
-        return f"{short(low / 1000)}-{short(high / 1000)} s"
-    return f"{short(low)}-{short(high)} ms"
+    scale, unit = (1000.0, "s") if high >= 2000 else (1.0, "ms")
+    if _short(low / scale) == _short(high / scale):
+        return f"{_short(high / scale)} {unit}"
+    return f"{_short(low / scale)}-{_short(high / scale)} {unit}"
 
 
 WIDTH = 100  # prose lines of BENCHMARKS.md; tables, code blocks, headings and images stay whole
@@ -321,18 +424,21 @@ def build(results: Path, notes: Path | None) -> str:
         header, tables = strip_title(path.read_text(encoding="utf-8"))
         parts += [f"## {title}", "", header, "", tables, ""]
         if suite == "tables":
-            raw = read_csv(results / suite / "raw.csv")
             parts += [
+                "### Who leads",
+                "",
+                *[t for t in (leaders_table(results, p) for p in ("paper", "limited")) if t],
                 "### Beside the paper",
                 "",
-                "The paper's Tables 'small' and 'large' (100 instances per size, their map scale, "
-                "Python implementations, a GTX 2080Ti for the policy) against ours (preset `paper`). "
-                "Both gaps in the paper's own way: a method's mean cost over the best mean cost "
-                "among these five methods, minus one, over the instances all five solved. "
-                "Our OR-Tools column is `ortools@1000ms`; the paper ran OR-Tools with default "
-                "parameters and up to 1000 s.",
+                "The paper's Tables 'small' and 'large' (100 instances per size, its map scale, Python "
+                "implementations, a GTX 2080Ti for the policy), its methods in its order and then the "
+                "ones it lacks, with ours beside each (preset `paper`). The paper's gap is a method's "
+                "mean cost over the best mean cost in its table at that size, minus one; ours is the "
+                "mean gap to the best known used everywhere here. Compare gaps, not costs: the paper "
+                "does not give its map size. The paper ran OR-Tools with default parameters for up to "
+                "1000 s and its PSO, ACO and ALNS to convergence; ours ran 1 s each.",
                 "",
-                paper_comparison(raw),
+                paper_layout_tables(read_csv(results / suite / "summary.csv")),
             ]
             pngs = sorted(
                 (results / suite).glob("gap_vs_latency_n*.png"), key=lambda p: int(p.stem.split("_n")[-1])
