@@ -16,8 +16,8 @@ from service.inference.decoding import (
     DecodeContext,
     Greedy,
     Multistart,
+    Rollouts,
     Sampling,
-    _Rollouts,
     initial_state,
     row_mission_times,
 )
@@ -115,7 +115,7 @@ def test_matrix_state_masks_match_decoding_state_exactly():
     rows = 6
     reference = DecodingState.initial(batch.coords_m[0], batch.max_trip_m, rows)
     immutable = initial_state(batch, np.zeros(rows, dtype=np.int64))
-    live = _Rollouts(immutable)
+    live = Rollouts(immutable)
     rng = np.random.default_rng(0)
     while not reference.finished.all():
         mask = reference.mask()

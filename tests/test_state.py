@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 
 from service.core import Instance, evaluate_route
-from service.core.state import DecodingState, routes_from_steps
+from service.core.state import DecodingState, advance_one, feasible_mask, reach, routes_from_steps
 
 
 def _state(points, max_trip):
@@ -84,3 +84,31 @@ def test_precomputed_distances_of_several_problems_give_the_same_masks_and_lengt
         group = group[order]
         np.testing.assert_array_equal(matrix.group, group)
         np.testing.assert_array_equal(matrix.visited, plain.visited)
+
+
+def test_one_rollout_on_scalars_follows_the_batched_rules_bit_for_bit():
+    """advance_one and the (N+1,) form of feasible_mask (the single greedy path) against the batch."""
+    rng = np.random.default_rng(11)
+    inst = Instance.build([0, 0], rng.uniform(-5000, 5000, (30, 2)))
+    rows = 5
+    state = DecodingState.initial(inst.coords_m, inst.max_trip_distance_m, batch_size=rows)
+    distance = np.hypot(*np.moveaxis(state.coords[0][:, None] - state.coords[0][None], -1, 0))
+    reach_from = reach(distance, distance[0])
+    max_trip = float(state.max_trip[0])
+    scalars = [[0, max_trip, 0, 0.0, np.ones(state.n_points + 1, dtype=bool)] for _ in range(rows)]
+    while not state.finished.all():
+        mask = state.mask()
+        choice = np.array([rng.choice(np.flatnonzero(m)) for m in mask])
+        for row, (current, remaining, n_visited, length, unvisited) in enumerate(scalars):
+            own = feasible_mask(
+                reach_from[current], remaining, max_trip, unvisited, current, n_visited >= state.n_points
+            )
+            np.testing.assert_array_equal(own, mask[row])
+            node = int(choice[row])
+            step = float(distance[current, node])
+            remaining, newly = advance_one(node, step, remaining, max_trip, unvisited)
+            scalars[row][:4] = [node, remaining, n_visited + newly, length + step]
+        state = state.update(choice)
+        assert [s[1] for s in scalars] == state.remaining.tolist()
+        assert [s[2] for s in scalars] == state.n_visited.tolist()
+        assert [s[3] for s in scalars] == state.length.tolist()

@@ -5,6 +5,12 @@ fly back: d(current, i) + d(i, 0) <= remaining range. The base may be chosen whe
 UAV is not already there. Once every point is visited the only move is the base,
 and a finished rollout stays there. Works in any consistent length unit (metres or
 the policy's normalised frame).
+
+The rules have one home each here, on arrays the caller owns (so the decoder's hot loops
+reuse their buffers): `reach` and `feasible_mask` (the mask), `advance` (a move, batched) and
+`advance_one` (the same move on one rollout's Python scalars, the latency-critical path).
+`DecodingState` is the immutable form the tests and the beam search use; the torch mirror
+for training is `model_export/env.py`.
 """
 
 from __future__ import annotations
@@ -15,6 +21,73 @@ import numpy as np
 
 # Tighter than the evaluator's 1e-9 so that decoded routes always pass it.
 MASK_RTOL = 1e-10
+
+
+def reach(from_current: np.ndarray, depot_distance: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """d(current, i) + d(i, 0): the range a move to i commits (fly there, then home)."""
+    return np.add(from_current, depot_distance, out=out)
+
+
+def feasible_mask(
+    reach_m: np.ndarray,
+    remaining,
+    max_trip,
+    unvisited: np.ndarray,
+    current,
+    all_visited,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """True where a node may be chosen next: the module's mask rule.
+
+    Batched: `reach_m` and `unvisited` are (B, N+1), the rest (B,). One rollout: (N+1,) and
+    Python scalars. A point needs `unvisited` and `reach_m <= remaining` (+ `MASK_RTOL` of
+    `max_trip`); the base needs the UAV away from it or every point visited (a finished
+    rollout stays there). Column 0 of `unvisited` is ignored. Written into `out` if given.
+    """
+    limit = remaining + max_trip * MASK_RTOL
+    if reach_m.ndim == 1:
+        out = np.less_equal(reach_m, limit, out=out)
+        out &= unvisited
+        out[0] = current != 0 or all_visited
+        return out
+    out = np.less_equal(reach_m, limit[:, None], out=out)
+    out &= unvisited
+    out[:, 0] = (current != 0) | all_visited
+    return out
+
+
+def advance(
+    selected: np.ndarray,
+    step: np.ndarray,
+    max_trip: np.ndarray,
+    remaining: np.ndarray,
+    unvisited: np.ndarray,
+    n_visited: np.ndarray,
+    length: np.ndarray,
+) -> None:
+    """Move every rollout to its `selected` node, `step` = d(current, selected) away, in place.
+
+    The base recharges to `max_trip`; a point spends `step` of the range and, the first time,
+    counts as visited. Column 0 of `unvisited` is left False after a base visit (ignored).
+    """
+    rows = np.arange(len(selected))
+    at_base = selected == 0
+    n_visited += unvisited[rows, selected] & ~at_base
+    unvisited[rows, selected] = False
+    np.subtract(remaining, step, out=remaining)
+    np.copyto(remaining, max_trip, where=at_base)
+    length += step
+
+
+def advance_one(node: int, step: float, remaining: float, max_trip: float, unvisited: np.ndarray):
+    """`advance` for one rollout on Python scalars (the same arithmetic): the range left after
+    the move and whether it visited a new point; marks the point in `unvisited` (N+1,)."""
+    if node == 0:
+        return max_trip, False
+    if unvisited[node]:
+        unvisited[node] = False
+        return remaining - step, True
+    return remaining - step, False
 
 
 @dataclass(frozen=True)
@@ -82,13 +155,10 @@ class DecodingState:
 
     def mask(self) -> np.ndarray:
         """(B, N+1) bool: True where the node may be chosen next."""
-        reach = self.distances_from_current() + self.depot_distance
-        slack = self.max_trip * MASK_RTOL
-        feasible = (~self.visited) & (reach <= (self.remaining + slack)[:, None])
-        feasible = np.broadcast_to(feasible, self.visited.shape).copy()
-        feasible[:, 0] = self.current != 0
-        feasible[self.finished, 0] = True
-        return feasible
+        reach_m = reach(self.distances_from_current(), self.depot_distance)
+        return feasible_mask(
+            reach_m, self.remaining, self.max_trip, ~self.visited, self.current, self.all_visited
+        )
 
     def update(self, selected) -> DecodingState:
         """State after moving every rollout to its selected node."""
@@ -100,18 +170,13 @@ class DecodingState:
             step = self.distance[0, self.current, selected]
         else:
             step = self.distance[self.group, self.current, selected]
-        at_base = selected == 0
-        visited = self.visited.copy()
-        newly = (~at_base) & (~visited[rows, selected])
-        visited[rows[~at_base], selected[~at_base]] = True
-        remaining = np.where(at_base, self.max_trip, self.remaining - step)
+        remaining, n_visited, length = self.remaining.copy(), self.n_visited.copy(), self.length.copy()
+        unvisited = ~self.visited
+        advance(selected, step, self.max_trip, remaining, unvisited, n_visited, length)
+        visited = ~unvisited
+        visited[:, 0] = False
         return replace(
-            self,
-            current=selected,
-            remaining=remaining,
-            visited=visited,
-            n_visited=self.n_visited + newly,
-            length=self.length + step,
+            self, current=selected, remaining=remaining, visited=visited, n_visited=n_visited, length=length
         )
 
     def take(self, index) -> DecodingState:

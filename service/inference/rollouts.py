@@ -1,0 +1,359 @@
+"""The rollout engine: batches of rollouts stepped through the ONNX decoder until they finish.
+
+`run_rollouts` steps `rollouts` rollouts per encoder row with one decoder call per step
+(none when every rollout has a single feasible move), writing each step's mask straight
+into the decoder's bound input; `single_greedy` is its latency-critical special case (one
+greedy rollout on Python scalars). Both apply the rules of `service.core.state`
+(`feasible_mask`, `advance`, `advance_one`). `Clock` stops a loop before a step that would
+cross the deadline; `salvage` completes partial rollouts with the nearest feasible point.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.cancellation import cancelled
+from service.core.state import DecodingState, advance, advance_one, feasible_mask, reach
+from service.inference.contract import DecodeContext, DecodingError
+from service.inference.onnx_policy import EncoderCache
+from service.inference.problems import RoutingBatch
+
+__all__ = [
+    "Clock",
+    "Rollouts",
+    "Run",
+    "complete_nearest",
+    "count_moves",
+    "forced",
+    "greedy_choice",
+    "initial_state",
+    "most_advanced_rows",
+    "run_rollouts",
+    "salvage",
+    "sampling_choice",
+    "single_greedy",
+]
+
+NO_MOVE = "a rollout has no feasible move (a point is at the very edge of the range)"
+
+
+def initial_state(batch: RoutingBatch, group_of_row: np.ndarray) -> DecodingState:
+    """Every rollout (row g of `group_of_row`: a problem of the batch) at the base with a full
+    range, dummy nodes already visited; distances from the batch's precomputed matrices."""
+    group_of_row = np.asarray(group_of_row, dtype=np.int64)
+    rows = len(group_of_row)
+    depot = batch.distance_m[:, 0, :]
+    max_trip = np.full(rows, batch.max_trip_m)
+    visited = batch.padding[group_of_row].copy()
+    return DecodingState(
+        coords=batch.coords_m,
+        depot_distance=depot if batch.groups == 1 else depot[group_of_row],
+        max_trip=max_trip,
+        current=np.zeros(rows, dtype=np.int64),
+        remaining=max_trip.copy(),
+        visited=visited,
+        n_visited=visited.sum(axis=1).astype(np.int64),
+        length=np.zeros(rows),
+        distance=batch.distance_m,
+        group=group_of_row,
+    )
+
+
+def forced(mask: np.ndarray) -> bool:
+    """True when every rollout has exactly one feasible move; raises when some has none."""
+    if len(mask) == 1:
+        moves_one = int(np.add.reduce(mask[0], dtype=np.int64))
+        if moves_one == 0:
+            raise DecodingError(NO_MOVE)
+        return moves_one == 1
+    moves = np.add.reduce(mask, axis=1, dtype=np.int64)  # ufuncs directly: this runs every step
+    if np.minimum.reduce(moves) == 0:
+        raise DecodingError(NO_MOVE)
+    return bool(np.maximum.reduce(moves) == 1)
+
+
+def count_moves(mask: np.ndarray) -> np.ndarray:
+    """Feasible moves per rollout; raises DecodingError when some rollout has none."""
+    moves = np.count_nonzero(mask, axis=1)
+    if not moves.all():
+        raise DecodingError(NO_MOVE)
+    return moves
+
+
+class Rollouts:
+    """The per-step hot path: DecodingState's rules on arrays updated in place.
+
+    Keeps `unvisited` (column 0 unused: the base's mask entry is always set explicitly) and
+    writes masks into a caller's buffer (the decoder's bound input). `state` gives an
+    immutable DecodingState snapshot (for completion, scoring, tests).
+    """
+
+    def __init__(self, state: DecodingState):
+        self.state0 = state
+        self.distance = state.distance
+        self.shared = state.distance.shape[0] == 1
+        self.group = state.group
+        self.depot = state.depot_distance
+        self.max_trip = state.max_trip
+        self.points = state.n_points
+        self.rows = np.arange(state.batch_size)
+        self.current = state.current.copy()
+        self.remaining = state.remaining.copy()
+        self.unvisited = ~state.visited
+        self.n_visited = state.n_visited.copy()
+        self.length = state.length.copy()
+        self._reach = np.empty(state.visited.shape)
+        self._dist: np.ndarray | None = None
+
+    def distances_from_current(self) -> np.ndarray:
+        if self._dist is None:
+            if self.shared:
+                self._dist = self.distance[0, self.current]
+            else:
+                self._dist = self.distance[self.group, self.current]
+        return self._dist
+
+    def finished_all(self) -> bool:
+        if len(self.rows) == 1:
+            return self.current[0] == 0 and self.n_visited[0] >= self.points
+        return not np.logical_or.reduce(self.current) and np.minimum.reduce(self.n_visited) >= self.points
+
+    def mask(self, out: np.ndarray | None = None) -> np.ndarray:
+        reach_m = reach(self.distances_from_current(), self.depot, out=self._reach)
+        all_visited = self.n_visited >= self.points
+        return feasible_mask(
+            reach_m, self.remaining, self.max_trip, self.unvisited, self.current, all_visited, out
+        )
+
+    def update(self, selected: np.ndarray) -> None:
+        if len(self.rows) == 1:  # one rollout: scalar updates, the same arithmetic
+            node = int(selected[0])
+            step = self.distances_from_current()[0, node]
+            self.remaining[0], newly = advance_one(
+                node, step, self.remaining[0], self.max_trip[0], self.unvisited[0]
+            )
+            self.n_visited[0] += newly
+            self.length[0] += step
+        else:
+            step = self.distances_from_current()[self.rows, selected]
+            advance(
+                selected, step, self.max_trip, self.remaining, self.unvisited, self.n_visited, self.length
+            )
+        self.current = selected
+        self._dist = None
+
+    @property
+    def state(self) -> DecodingState:
+        visited = ~self.unvisited
+        visited[:, 0] = False
+        return DecodingState(
+            coords=self.state0.coords,
+            depot_distance=self.depot,
+            max_trip=self.max_trip,
+            current=self.current.copy(),
+            remaining=self.remaining.copy(),
+            visited=visited,
+            n_visited=self.n_visited.copy(),
+            length=self.length.copy(),
+            distance=self.distance,
+            group=self.group,
+        )
+
+
+@dataclass
+class Run:
+    """A batch of rollouts: their state, the nodes chosen so far, and the problem of each row."""
+
+    state: DecodingState
+    steps: list[np.ndarray]
+    group_of_row: np.ndarray
+
+    def steps_array(self) -> np.ndarray:
+        if not self.steps:
+            return np.zeros((self.state.batch_size, 0), dtype=np.int64)
+        return np.stack(self.steps, axis=1)
+
+
+class Clock:
+    """Stops a loop before a step that would end past the deadline (predicted by the last step),
+    or at once when the request was cancelled (service.cancellation: the client went away)."""
+
+    def __init__(self, deadline: float):
+        self.deadline = deadline
+        self.last = time.perf_counter()
+        self.step_s = 0.0
+
+    def may_step(self) -> bool:
+        now = time.perf_counter()
+        self.step_s, self.last = now - self.last, now
+        return now + self.step_s <= self.deadline and not cancelled()
+
+
+def run_rollouts(
+    context: DecodeContext,
+    cache: EncoderCache,
+    cache_group: np.ndarray,
+    rollouts: int,
+    choose,
+    deadline: float,
+    first_nodes: np.ndarray | None = None,
+) -> tuple[Run, bool]:
+    """Step `rollouts` rollouts per cache row until all finish (True) or the deadline (False)."""
+    batch = context.batch
+    single = batch.groups == 1 and rollouts == 1 and len(cache_group) == 1 and first_nodes is None
+    if single and choose is greedy_choice:
+        return single_greedy(context, cache, deadline)
+    group_of_row = np.repeat(cache_group, rollouts)
+    live = Rollouts(initial_state(batch, group_of_row))
+    steps: list[np.ndarray] = []
+    inv_scale = 1.0 / batch.scale_m[group_of_row]
+    stepper = context.policy.stepper(cache, rollouts)
+    rows, nodes = len(group_of_row), batch.n_nodes
+    if first_nodes is not None:
+        first_nodes = np.asarray(first_nodes, dtype=np.int64)
+        live.update(first_nodes)
+        steps.append(first_nodes)
+    clock = Clock(deadline)
+    done = True
+    mask = stepper.mask.reshape(rows, nodes)  # masks are written straight into the decoder's input
+    last_node, remaining = stepper.last_node.reshape(rows), stepper.remaining.reshape(rows)
+    while not live.finished_all():
+        if not clock.may_step():
+            done = False
+            break
+        live.mask(out=mask)
+        if forced(mask):  # every rollout has one move: no need to ask the policy
+            selected = mask.argmax(axis=1)
+        else:
+            last_node[:] = live.current
+            np.multiply(live.remaining, inv_scale, out=remaining, casting="same_kind")
+            selected = choose(stepper.run().reshape(rows, nodes), mask)
+        live.update(selected)
+        steps.append(selected)
+    return Run(live.state, steps, group_of_row), done
+
+
+def single_greedy(context: DecodeContext, cache: EncoderCache, deadline: float) -> tuple[Run, bool]:
+    """One greedy rollout (the latency-critical request): `Rollouts`' rules on Python scalars.
+
+    The same floating-point operations as the batched path, so the same route (tested).
+    """
+    start = initial_state(context.batch, np.zeros(1, dtype=np.int64))
+    steps, state, done = _greedy_walk(context, cache, start, deadline)
+    return Run(state, list(np.asarray(steps, dtype=np.int64).reshape(-1, 1)), start.group), done
+
+
+def _greedy_walk(
+    context: DecodeContext, cache: EncoderCache, start: DecodingState, deadline: float
+) -> tuple[list[int], DecodingState, bool]:
+    """`single_greedy`'s loop on local variables: the chosen nodes, the end state, finished."""
+    distance = context.batch.distance_m[0]
+    reach_from = reach(distance, distance[0])  # [i, j]: d(i, j) + d(j, 0), the same additions as a step's
+    unvisited = ~start.visited[0]
+    max_trip = float(start.max_trip[0])
+    points = start.n_points
+    n_visited, current, remaining, length = int(start.n_visited[0]), 0, max_trip, 0.0
+    inv_scale = float(1.0 / context.batch.scale_m[0])
+    stepper = context.policy.stepper(cache, 1)
+    mask, last_node, remaining_in = (
+        stepper.mask.reshape(-1),
+        stepper.last_node.reshape(-1),
+        stepper.remaining.reshape(-1),
+    )
+    steps: list[int] = []
+    clock = Clock(deadline)
+    done = True
+    while current != 0 or n_visited < points:
+        if not clock.may_step():
+            done = False
+            break
+        feasible_mask(reach_from[current], remaining, max_trip, unvisited, current, n_visited >= points, mask)
+        moves = np.count_nonzero(mask)
+        if moves == 0:
+            raise DecodingError(NO_MOVE)
+        if moves == 1:
+            node = int(mask.argmax())
+        else:
+            last_node[0] = current
+            remaining_in[0] = remaining * inv_scale
+            node = int(stepper.run().argmax())
+        step = float(distance[current, node])
+        remaining, newly = advance_one(node, step, remaining, max_trip, unvisited)
+        n_visited += newly
+        length += step
+        current = node
+        steps.append(node)
+    visited = ~unvisited
+    visited[0] = False
+    state = DecodingState(
+        coords=start.coords,
+        depot_distance=start.depot_distance,
+        max_trip=start.max_trip,
+        current=np.array([current], dtype=np.int64),
+        remaining=np.array([remaining]),
+        visited=visited[None],
+        n_visited=np.array([n_visited], dtype=np.int64),
+        length=np.array([length]),
+        distance=start.distance,
+        group=start.group,
+    )
+    return steps, state, done
+
+
+def greedy_choice(log_probs: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    return log_probs.argmax(axis=1)
+
+
+def sampling_choice(rng: np.random.Generator):
+    """Inverse-CDF sampling from each row's distribution; never picks a masked node."""
+
+    def choose(log_probs: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        cdf = np.cumsum(np.exp(log_probs), axis=1, dtype=np.float64)
+        u = rng.random(len(cdf)) * cdf[:, -1]
+        selected = np.minimum((cdf <= u[:, None]).sum(axis=1), cdf.shape[1] - 1)
+        bad = ~mask[np.arange(len(selected)), selected]
+        if bad.any():
+            selected[bad] = log_probs[bad].argmax(axis=1)
+        return selected
+
+    return choose
+
+
+def complete_nearest(state: DecodingState) -> list[np.ndarray]:
+    """Finish rollouts greedily by distance: the nearest feasible point, else the base."""
+    live = Rollouts(state)
+    steps = []
+    mask = np.empty(state.visited.shape, dtype=bool)
+    while not live.finished_all():
+        live.mask(out=mask)
+        count_moves(mask)
+        distance = np.where(mask, live.distances_from_current(), np.inf)
+        distance[:, 0] = np.inf
+        selected = distance.argmin(axis=1)
+        selected[~np.isfinite(distance[live.rows, selected])] = 0
+        live.update(selected)
+        steps.append(selected)
+    return steps
+
+
+def most_advanced_rows(run: Run, groups: int) -> np.ndarray:
+    """Per problem, the partial rollout with most points visited (shortest on ties)."""
+    state = run.state
+    key = state.n_visited * 1e12 - state.length / (state.length.max() + 1.0)
+    best = np.full(groups, -1)
+    best_key = np.full(groups, -np.inf)
+    np.maximum.at(best_key, run.group_of_row, key)
+    for g in range(groups):
+        best[g] = np.flatnonzero((run.group_of_row == g) & (key == best_key[g]))[0]
+    return best
+
+
+def salvage(run: Run, rows: np.ndarray) -> np.ndarray:
+    """Steps of the given rows, each completed by `complete_nearest`."""
+    state = run.state.take(rows)
+    head = run.steps_array()[rows]
+    tail = complete_nearest(state)
+    return np.concatenate([head, np.stack(tail, axis=1)], axis=1) if tail else head
