@@ -13,6 +13,7 @@ from service.core.instance import Instance
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, stage
 from service.planning.result import CLASSICAL_MODEL, ModelInfo, PlanResult
+from service.planning.start import plan_from_start
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.refine import refine
 from service.timing import TIMING, Budget
@@ -59,6 +60,10 @@ class ClassicalPlanner:
     def plan(
         self, instance: Instance, options: PlanOptions, budget: Budget, reason: str | None = None
     ) -> PlanResult:
+        if instance.start is not None:
+            return plan_from_start(
+                lambda base, left: self.plan(base, options, left, reason), instance, budget, options.decoding
+            )
         started = time.perf_counter()
         inner = budget.less_ms(TIMING.plan_reserve_ms(instance.n_points, budget.total_ms))
         outcome = self.outcome(instance, inner, options.refine is not False, reason or self.reason)

@@ -41,6 +41,7 @@ from service.planning.costs import CostModel, calibrate
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, decoded_label, decoded_outcome, stage
 from service.planning.result import ModelInfo, PlanResult
+from service.planning.start import plan_from_start
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.refine import refine
 from service.timing import TIMING, Budget
@@ -138,6 +139,10 @@ class LearnedPlanner:
 
     def plan(self, instance: Instance, options: PlanOptions, budget: Budget) -> PlanResult:
         """A feasible ordered route within `budget` (see the module docstring)."""
+        if instance.start is not None:
+            return plan_from_start(
+                lambda base, left: self.plan(base, options, left), instance, budget, options.decoding
+            )
         started = time.perf_counter()
         inner = budget.less_ms(TIMING.plan_reserve_ms(instance.n_points, budget.total_ms))
         refine_classical = options.refine is not False

@@ -1,7 +1,8 @@
 """Clarke-Wright savings with the trip-length constraint: the fast classical fallback.
 
 Savings s_ij = d(0,i) + d(0,j) - d(i,j), merged in decreasing order while the joined
-trip stays within the safe range R. Above `all_pairs_up_to` points only each point's
+trip stays within the safe range R (task hovers count as their energy's distance,
+`Instance.hover_m`; they do not change the savings). Above `all_pairs_up_to` points only each point's
 `neighbours` nearest points are candidates (grid k-NN, no dense matrix), and a point
 that has become interior to a trip is skipped at once, which keeps n = 1000 near 20 ms
 (n = 200: 3 ms instead of 6 ms with all pairs, 0.1 % longer on average).
@@ -47,17 +48,19 @@ def clarke_wright_trips(
     coords = instance.coords_m
     n = instance.n_points
     d0 = instance.depot_distance_m
+    hover_m = instance.hover_m
     limit_m = instance.max_trip_distance_m
     i_idx, j_idx = _candidate_pairs(instance, neighbours, all_pairs_up_to)
     dij = np.hypot(coords[i_idx, 0] - coords[j_idx, 0], coords[i_idx, 1] - coords[j_idx, 1])
     savings = d0[i_idx] + d0[j_idx] - dij
     # a trip through the edge i-j is at least d0[i] + dij + d0[j] long: never mergeable beyond R
-    useful = np.flatnonzero((savings > 0) & (d0[i_idx] + d0[j_idx] + dij <= limit_m))
+    shortest_m = d0[i_idx] + d0[j_idx] + dij + hover_m[i_idx] + hover_m[j_idx]
+    useful = np.flatnonzero((savings > 0) & (shortest_m <= limit_m))
     order = useful[np.argsort(-savings[useful], kind="stable")]
     i_sorted, j_sorted, s_sorted = i_idx[order], j_idx[order], savings[order]
 
     routes: dict[int, list[int]] = {p: [p] for p in range(1, n + 1)}
-    length_m = (2.0 * d0).tolist()
+    length_m = (2.0 * d0 + hover_m).tolist()  # flight plus task hovers as distance
     route_of = list(range(n + 1))
     interior = bytearray(n + 1)  # once inside a trip, a point can never be merged at again
     interior_now = np.frombuffer(interior, dtype=np.bool_)
