@@ -193,8 +193,18 @@ components:
           default: null
           title: Width
         compute_ms:
+          description: 'the planner''s time: decoding and refinement, milliseconds'
           title: Compute Ms
           type: number
+        wall_ms:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          description: the server's time from the request's arrival to this body being ready (reading
+            and parsing the body, checking, planning, re-checking, serialising), milliseconds; the latency
+            budget is counted on it
+          title: Wall Ms
         budget_ms:
           anyOf:
           - type: number
@@ -268,10 +278,43 @@ components:
           - type: 'null'
           default: null
           title: Id
+        hover_s:
+          default: 0.0
+          description: task hover time at this point, seconds at hover power P(0) (PROBLEM.md section
+            6)
+          maximum: 86400.0
+          minimum: 0.0
+          title: Hover S
+          type: number
       required:
       - lat
       - lon
       title: LatLonPoint
+      type: object
+    LatLonStart:
+      additionalProperties: false
+      description: Where the UAV is now in WGS84 degrees, and its state of charge in (0, 1].
+      properties:
+        lat:
+          maximum: 90.0
+          minimum: -90.0
+          title: Lat
+          type: number
+        lon:
+          maximum: 180.0
+          minimum: -180.0
+          title: Lon
+          type: number
+        soc:
+          exclusiveMinimum: 0.0
+          maximum: 1.0
+          title: Soc
+          type: number
+      required:
+      - lat
+      - lon
+      - soc
+      title: LatLonStart
       type: object
     LegOut:
       properties:
@@ -509,6 +552,26 @@ components:
           maximum: 10000
           title: Altitude M
           type: number
+        start:
+          anyOf:
+          - $ref: '#/components/schemas/XYStart'
+          - $ref: '#/components/schemas/LatLonStart'
+          - type: 'null'
+          default: null
+          description: the UAV's position now (the request's coordinate kind) and soc in (0, 1]; routes
+            then begin at index -1 (PROBLEM.md section 6). Without it the UAV waits at the base, full
+          title: Start
+        committed:
+          anyOf:
+          - items:
+              minimum: 1
+              type: integer
+            maxItems: 10000
+            type: array
+          - type: 'null'
+          default: null
+          description: 'with `start`: 1-based point indices the UAV flies next, in this order'
+          title: Committed
       required:
       - base
       - points
@@ -542,6 +605,10 @@ components:
           type: number
         final_recharge_s:
           title: Final Recharge S
+          type: number
+        task_hover_time_s:
+          default: 0.0
+          title: Task Hover Time S
           type: number
         distance_m:
           title: Distance M
@@ -700,10 +767,39 @@ components:
           - type: 'null'
           default: null
           title: Id
+        hover_s:
+          default: 0.0
+          description: task hover time at this point, seconds at hover power P(0) (PROBLEM.md section
+            6)
+          maximum: 86400.0
+          minimum: 0.0
+          title: Hover S
+          type: number
       required:
       - x
       - y
       title: XYPoint
+      type: object
+    XYStart:
+      additionalProperties: false
+      description: Where the UAV is now in the local metric frame, and its state of charge in (0, 1].
+      properties:
+        x:
+          title: X
+          type: number
+        y:
+          title: Y
+          type: number
+        soc:
+          exclusiveMinimum: 0.0
+          maximum: 1.0
+          title: Soc
+          type: number
+      required:
+      - x
+      - y
+      - soc
+      title: XYStart
       type: object
   securitySchemes:
     HTTPBearer:

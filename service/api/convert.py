@@ -7,12 +7,13 @@ from typing import Any
 
 import numpy as np
 
-from service.api.schemas import LatLonPoint, RouteRequest
+from service.api.schemas import LatLonPoint, LatLonStart, RouteRequest
 from service.core.charging import ChargerParams
 from service.core.evaluate import RouteEvaluation
 from service.core.geo import wgs84_to_local_m
 from service.core.instance import DEFAULT_MAX_POINTS, Instance, InstanceError
 from service.core.physics import ParameterError, RotorParams
+from service.core.start import StartState
 from service.core.uav import UavParams
 from service.planning import GeoFrame, PlanOptions
 
@@ -71,12 +72,26 @@ def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POI
         raise InstanceError("points", f"duplicate point ids at indices {dup[:20]}", dup)
 
     geographic = isinstance(request.base, LatLonPoint)
+    if request.start is not None and isinstance(request.start, LatLonStart) != geographic:
+        raise InstanceError("start", "the start must use the request's coordinate kind (x/y or lat/lon)")
     lat_lon = None
+    start_xy = None
     if geographic:
         lat_lon = np.array([[p.lat, p.lon] for p in nodes])  # type: ignore[union-attr]
         xy = wgs84_to_local_m(lat_lon[:, 0], lat_lon[:, 1], lat_lon[0, 0], lat_lon[0, 1])
+        if request.start is not None:
+            start_ll = np.array([[request.start.lat, request.start.lon]])  # type: ignore[union-attr]
+            start_xy = wgs84_to_local_m(start_ll[:, 0], start_ll[:, 1], lat_lon[0, 0], lat_lon[0, 1])[0]
     else:
         xy = np.array([[p.x, p.y] for p in nodes])  # type: ignore[union-attr]
+        if request.start is not None:
+            start_xy = np.array([request.start.x, request.start.y])  # type: ignore[union-attr]
+    start = None
+    if request.start is not None:
+        start = StartState(
+            np.asarray(start_xy, dtype=np.float64), request.start.soc, tuple(request.committed or ())
+        )
+    hover_s = [p.hover_s for p in request.points]
     try:
         uav = uav_from_spec(request)
         charger = ChargerParams(**request.charger.model_dump())
@@ -89,10 +104,15 @@ def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POI
         charger=charger,
         recharge_after_last_trip=request.recharge_after_last_trip,
         max_points=max_points,
+        hover_s=hover_s if any(hover_s) else None,
+        start=start,
     )
     frame = GeoFrame(
         point_ids=ids,
         lat_lon_deg=lat_lon,
+        start_lat_lon_deg=None
+        if request.start is None or not geographic
+        else (request.start.lat, request.start.lon),  # type: ignore[union-attr]
         origin_deg=None if request.origin is None else (request.origin.lat, request.origin.lon),
         altitude_m=request.altitude_m,
     )
@@ -170,6 +190,7 @@ def build_response(
         "flight_time_s": evaluation.flight_time_s,
         "hover_charge_time_s": evaluation.hover_charge_time_s,
         "final_recharge_s": evaluation.final_recharge_s,
+        "task_hover_time_s": evaluation.task_hover_time_s,
         "distance_m": evaluation.distance_m,
         "max_trip_distance_m": instance.max_trip_distance_m,
         "decoding": decoding,
@@ -178,4 +199,7 @@ def build_response(
     }
     if frame.lat_lon_deg is not None:
         body["coordinates"] = [{"lat": float(a), "lon": float(b)} for a, b in frame.lat_lon_deg]
+    if frame.start_lat_lon_deg is not None:
+        lat, lon = frame.start_lat_lon_deg
+        body["start_coordinates"] = {"lat": float(lat), "lon": float(lon)}
     return body

@@ -18,7 +18,12 @@ from service.core.instance import InstanceError
 
 log = logging.getLogger("uav_route.errors")
 
-POINT_MODELS = {"XYPoint": ("x", "y"), "LatLonPoint": ("lat", "lon")}
+POINT_MODELS = {
+    "XYPoint": ("x", "y"),
+    "LatLonPoint": ("lat", "lon"),
+    "XYStart": ("x", "y"),
+    "LatLonStart": ("lat", "lon"),
+}
 STRUCTURAL_ERRORS = {"missing", "extra_forbidden"}
 MAX_DETAILS = 50
 

@@ -19,6 +19,10 @@ class XYPoint(_Strict):
     x: StrictFloat
     y: StrictFloat
     id: str | None = Field(default=None, max_length=200)
+    hover_s: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=86400.0)] = Field(
+        default=0.0,
+        description="task hover time at this point, seconds at hover power P(0) (PROBLEM.md section 6)",
+    )
 
 
 class LatLonPoint(_Strict):
@@ -27,9 +31,34 @@ class LatLonPoint(_Strict):
     lat: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-90.0, le=90.0)]
     lon: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-180.0, le=180.0)]
     id: str | None = Field(default=None, max_length=200)
+    hover_s: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=86400.0)] = Field(
+        default=0.0,
+        description="task hover time at this point, seconds at hover power P(0) (PROBLEM.md section 6)",
+    )
 
 
 Point = XYPoint | LatLonPoint
+
+Soc = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1.0)]
+
+
+class XYStart(_Strict):
+    """Where the UAV is now in the local metric frame, and its state of charge in (0, 1]."""
+
+    x: StrictFloat
+    y: StrictFloat
+    soc: Soc
+
+
+class LatLonStart(_Strict):
+    """Where the UAV is now in WGS84 degrees, and its state of charge in (0, 1]."""
+
+    lat: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-90.0, le=90.0)]
+    lon: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-180.0, le=180.0)]
+    soc: Soc
+
+
+Start = XYStart | LatLonStart
 
 
 class UavSpec(_Strict):
@@ -96,6 +125,16 @@ class RouteRequest(_Strict):
     altitude_m: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=10000)] = Field(
         default=30.0, description="flight altitude of the exported missions, metres above the base"
     )
+    start: Start | None = Field(
+        default=None,
+        description="the UAV's position now (the request's coordinate kind) and soc in (0, 1]; routes "
+        "then begin at index -1 (PROBLEM.md section 6). Without it the UAV waits at the base, full",
+    )
+    committed: list[Annotated[int, Field(strict=True, ge=1)]] | None = Field(
+        default=None,
+        max_length=10000,
+        description="with `start`: 1-based point indices the UAV flies next, in this order",
+    )
 
     @field_validator("origin")
     @classmethod
@@ -103,6 +142,13 @@ class RouteRequest(_Strict):
         if origin is not None and isinstance(info.data.get("base"), LatLonPoint):
             raise ValueError("origin is only for x/y requests: a lat/lon request is already geographic")
         return origin
+
+    @field_validator("committed")
+    @classmethod
+    def _committed_needs_a_start(cls, committed: list[int] | None, info: ValidationInfo) -> list[int] | None:
+        if committed and info.data.get("start") is None:
+            raise ValueError("committed points need a `start`: the UAV's position and charge now")
+        return committed
 
 
 class TripOut(BaseModel):
@@ -128,7 +174,13 @@ class LegOut(BaseModel):
 class DecodingOut(BaseModel):
     strategy: str
     width: int | None = None
-    compute_ms: float
+    compute_ms: float = Field(description="the planner's time: decoding and refinement, milliseconds")
+    wall_ms: float | None = Field(
+        default=None,
+        description="the server's time from the request's arrival to this body being ready "
+        "(reading and parsing the body, checking, planning, re-checking, serialising), milliseconds; "
+        "the latency budget is counted on it",
+    )
     budget_ms: float | None = None
     refined: bool = False
     fallback: bool = False
@@ -149,6 +201,7 @@ class RouteResponse(BaseModel):
     flight_time_s: float
     hover_charge_time_s: float
     final_recharge_s: float
+    task_hover_time_s: float = 0.0
     distance_m: float
     max_trip_distance_m: float
     decoding: DecodingOut

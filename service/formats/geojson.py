@@ -28,11 +28,11 @@ def to_geojson(body: dict[str, Any], instance: Instance, frame: GeoFrame) -> dic
     lat_lon = node_lat_lon(instance, frame, "geojson")
     ids = frame.point_ids
     totals = mission_totals(body, instance, frame)
-    views = trip_views(body)
+    views = trip_views(body, instance)
     features: list[dict[str, Any]] = []
     visits: dict[int, dict[str, Any]] = {}
     for view in views:
-        nodes = [0, *view.points, 0]
+        nodes = [view.origin, *view.points, 0]
         trip = view.summary
         features.append(
             {
@@ -73,12 +73,32 @@ def to_geojson(body: dict[str, Any], instance: Instance, frame: GeoFrame) -> dic
             "properties": {"kind": "base", "index": 0, "id": None, **totals},
         }
     )
+    if instance.start is not None:
+        features.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": _position(lat_lon, -1)},
+                "properties": {
+                    "kind": "start",
+                    "index": -1,
+                    "soc": float(instance.start.soc),
+                    "committed": list(instance.start.committed),
+                },
+            }
+        )
+    hover_s = instance.hover_s
     for index in range(1, instance.n_points + 1):
         features.append(
             {
                 "type": "Feature",
                 "geometry": {"type": "Point", "coordinates": _position(lat_lon, index)},
-                "properties": {"kind": "task", "index": index, "id": ids[index - 1], **visits.get(index, {})},
+                "properties": {
+                    "kind": "task",
+                    "index": index,
+                    "id": ids[index - 1],
+                    "hover_s": 0.0 if hover_s is None else float(hover_s[index]),
+                    **visits.get(index, {}),
+                },
             }
         )
     mission = {**totals, "route": body["route"], "decoding": body.get("decoding"), "model": body.get("model")}

@@ -22,7 +22,7 @@ class FormatError(ValueError):
 
 @dataclass(frozen=True)
 class TripView:
-    """One trip of a response body: its points, legs (base -> ... -> base) and mission-clock times."""
+    """One trip of a response body: its points, legs (origin -> ... -> base) and mission-clock times."""
 
     index: int
     points: list[int]
@@ -31,17 +31,22 @@ class TripView:
     depart_s: float  # mission clock at take-off from the base
     arrive_s: list[float]  # mission clock on arrival at each point, then at the base
     hover_counted: bool  # whether the hover after this trip is part of mission_time_s
+    origin: int = 0  # where the trip departs: the base, or the start (-1) for a start's first trip
 
 
 def node_lat_lon(instance: Instance, frame: GeoFrame, fmt: str) -> np.ndarray:
-    """(n+1, 2) WGS84 (lat, lon) degrees of the base (row 0) and the task points.
+    """(n+1, 2) WGS84 (lat, lon) degrees of the base (row 0) and the task points, plus a last row
+    for the start (route index -1, so `lat_lon[-1]` is the start) when the instance has one.
 
     Lat/lon requests give them back exactly; x/y requests are placed on the tangent plane
     of `origin` (the base's lat/lon), x east and y north of the base, the inverse of the
     projection lat/lon requests are routed with.
     """
     if frame.lat_lon_deg is not None:
-        return np.asarray(frame.lat_lon_deg, dtype=np.float64)
+        out = np.asarray(frame.lat_lon_deg, dtype=np.float64)
+        if instance.start is not None and frame.start_lat_lon_deg is not None:
+            out = np.vstack([out, np.asarray(frame.start_lat_lon_deg, dtype=np.float64)[None, :]])
+        return out
     if frame.origin_deg is None:
         raise FormatError(
             f"the {fmt} export needs geographic positions: an x/y request must give `origin`, the base "
@@ -50,16 +55,23 @@ def node_lat_lon(instance: Instance, frame: GeoFrame, fmt: str) -> np.ndarray:
             "origin",
         )
     lat0, lon0 = frame.origin_deg
-    rel = instance.coords_m - instance.coords_m[0]
+    xy = instance.coords_m
+    if instance.start is not None:
+        xy = np.vstack([xy, instance.start.position_m[None, :]])
+    rel = xy - instance.coords_m[0]
     out = local_m_to_wgs84(rel[:, 0], rel[:, 1], lat0, lon0)
     out[0] = (lat0, lon0)
     return out
 
 
-def trip_views(body: dict[str, Any]) -> list[TripView]:
-    """Split the body's legs by trip and run the mission clock (hover before each later departure)."""
+def trip_views(body: dict[str, Any], instance: Instance) -> list[TripView]:
+    """Split the body's legs by trip and run the mission clock: flight, each point's task hover
+    (before it flies on), and the counted recharge before each later departure. With a start,
+    trip 0 leaves from the start (index -1) at clock 0."""
     legs = body["legs"]
     trips = body["trips"]
+    hover_s = instance.hover_s if instance.hover_s is not None else np.zeros(instance.n_points + 1)
+    from_start = bool(legs) and legs[0]["from"] == -1
     views: list[TripView] = []
     clock = 0.0
     cursor = 0
@@ -67,7 +79,8 @@ def trip_views(body: dict[str, Any]) -> list[TripView]:
         points = [int(p) for p in trip["points"]]
         trip_legs = legs[cursor : cursor + len(points) + 1]
         cursor += len(points) + 1
-        expected = list(zip([0, *points], [*points, 0]))
+        origin = -1 if from_start and k == 0 else 0
+        expected = list(zip([origin, *points], [*points, 0]))
         if [(leg["from"], leg["to"]) for leg in trip_legs] != expected:
             raise FormatError(f"the response body's legs do not follow trip {k}", "legs")
         depart = clock
@@ -75,8 +88,9 @@ def trip_views(body: dict[str, Any]) -> list[TripView]:
         for leg in trip_legs:
             clock += float(leg["flight_s"])
             arrivals.append(clock)
+            clock += float(hover_s[int(leg["to"])])
         last = k == len(trips) - 1
-        views.append(TripView(k, points, trip_legs, trip, depart, arrivals, hover_counted=not last))
+        views.append(TripView(k, points, trip_legs, trip, depart, arrivals, not last, origin))
         if not last:
             clock += float(trip["hover_charge_s"])
     if cursor != len(legs):
@@ -91,6 +105,7 @@ def mission_totals(body: dict[str, Any], instance: Instance, frame: GeoFrame) ->
         "flight_time_s": body["flight_time_s"],
         "hover_charge_time_s": body["hover_charge_time_s"],
         "final_recharge_s": body["final_recharge_s"],
+        "task_hover_time_s": body.get("task_hover_time_s", 0.0),
         "recharge_after_last_trip": bool(instance.recharge_after_last_trip),
         "distance_m": body["distance_m"],
         "n_trips": len(body["trips"]),

@@ -66,13 +66,20 @@ def mission_items(
         lat, lon = lat_lon[index]
         return MissionItem(command, rel, tuple(float(p) for p in params), float(lat), float(lon), alt)
 
+    # from a start the UAV is in the air: the mission begins at its current position
+    first = over(-1) if instance.start is not None else over(0, MAV_CMD_NAV_TAKEOFF)
     items = [
-        over(0, MAV_CMD_NAV_TAKEOFF),
+        first,
         MissionItem(MAV_CMD_DO_CHANGE_SPEED, MAV_FRAME_MISSION, (1.0, float(instance.speed_mps), -1.0, 0.0)),
     ]
-    views = trip_views(body)
+    task_hover_s = instance.hover_s
+    views = trip_views(body, instance)
     for view in views:
-        items += [over(point) for point in view.points]
+        # a task hover is the waypoint's hold time (param 1, seconds)
+        items += [
+            over(point, params=(0.0 if task_hover_s is None else float(task_hover_s[point]), 0.0, 0.0, 0.0))
+            for point in view.points
+        ]
         last = view.index == len(views) - 1
         if last and not instance.recharge_after_last_trip:
             items.append(MissionItem(MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_MISSION, (0.0, 0.0, 0.0, 0.0)))

@@ -16,6 +16,7 @@ class GeoFrame:
     lat_lon_deg: np.ndarray | None = None  # (n+1, 2) for WGS84 requests
     origin_deg: tuple[float, float] | None = None
     altitude_m: float = 30.0
+    start_lat_lon_deg: tuple[float, float] | None = None  # a lat/lon request's start position
 
     @property
     def geographic(self) -> bool:
