@@ -40,57 +40,14 @@ class ParsedRequest:
 
 def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POINTS) -> ParsedRequest:
     """Validate beyond the schema and build the Instance; raises InstanceError naming the field."""
-    nodes = [request.base, *request.points]
-    kinds = {isinstance(p, LatLonPoint) for p in nodes}
-    if len(kinds) > 1:
-        mixed = [
-            i
-            for i, p in enumerate(nodes)
-            if isinstance(p, LatLonPoint) != isinstance(request.base, LatLonPoint)
-        ]
-        raise InstanceError(
-            "points",
-            "one request uses one coordinate kind: the base and every point must all be x/y or all lat/lon; "
-            f"these differ from the base: {mixed[:20]}",
-            mixed,
-        )
-    if len(request.points) > max_points:
-        raise InstanceError(
-            "points", f"{len(request.points)} task points exceed the limit of {max_points} per request"
-        )
-    ids = [p.id for p in request.points]
-    seen: dict[str, int] = {}
-    duplicates: list[int] = []
-    for index, point_id in enumerate(ids, start=1):
-        if point_id is None:
-            continue
-        if point_id in seen:
-            duplicates += [seen[point_id], index]
-        seen.setdefault(point_id, index)
-    if duplicates:
-        dup = sorted(set(duplicates))
-        raise InstanceError("points", f"duplicate point ids at indices {dup[:20]}", dup)
-
+    _check_points(request, max_points)
     geographic = isinstance(request.base, LatLonPoint)
     if request.start is not None and isinstance(request.start, LatLonStart) != geographic:
         raise InstanceError("start", "the start must use the request's coordinate kind (x/y or lat/lon)")
-    lat_lon = None
-    start_xy = None
-    if geographic:
-        lat_lon = np.array([[p.lat, p.lon] for p in nodes])  # type: ignore[union-attr]
-        xy = wgs84_to_local_m(lat_lon[:, 0], lat_lon[:, 1], lat_lon[0, 0], lat_lon[0, 1])
-        if request.start is not None:
-            start_ll = np.array([[request.start.lat, request.start.lon]])  # type: ignore[union-attr]
-            start_xy = wgs84_to_local_m(start_ll[:, 0], start_ll[:, 1], lat_lon[0, 0], lat_lon[0, 1])[0]
-    else:
-        xy = np.array([[p.x, p.y] for p in nodes])  # type: ignore[union-attr]
-        if request.start is not None:
-            start_xy = np.array([request.start.x, request.start.y])  # type: ignore[union-attr]
+    xy, lat_lon, start_xy = _local_positions_m(request)
     start = None
     if request.start is not None:
-        start = StartState(
-            np.asarray(start_xy, dtype=np.float64), request.start.soc, tuple(request.committed or ())
-        )
+        start = StartState(start_xy, request.start.soc, tuple(request.committed or ()))
     hover_s = [p.hover_s for p in request.points]
     try:
         uav = uav_from_spec(request)
@@ -107,16 +64,64 @@ def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POI
         hover_s=hover_s if any(hover_s) else None,
         start=start,
     )
+    start_deg = None
+    if geographic and request.start is not None:
+        start_deg = (request.start.lat, request.start.lon)  # type: ignore[union-attr]
     frame = GeoFrame(
-        point_ids=ids,
+        point_ids=[p.id for p in request.points],
         lat_lon_deg=lat_lon,
-        start_lat_lon_deg=None
-        if request.start is None or not geographic
-        else (request.start.lat, request.start.lon),  # type: ignore[union-attr]
+        start_lat_lon_deg=start_deg,
         origin_deg=None if request.origin is None else (request.origin.lat, request.origin.lon),
         altitude_m=request.altitude_m,
     )
     return ParsedRequest(instance, frame, plan_options(request))
+
+
+def _check_points(request: RouteRequest, max_points: int) -> None:
+    """One coordinate kind, the point limit, unique ids; raises InstanceError naming the indices."""
+    nodes = [request.base, *request.points]
+    geographic = isinstance(request.base, LatLonPoint)
+    mixed = [i for i, p in enumerate(nodes) if isinstance(p, LatLonPoint) != geographic]
+    if mixed:
+        raise InstanceError(
+            "points",
+            "one request uses one coordinate kind: the base and every point must all be x/y or all lat/lon; "
+            f"these differ from the base: {mixed[:20]}",
+            mixed,
+        )
+    if len(request.points) > max_points:
+        raise InstanceError(
+            "points", f"{len(request.points)} task points exceed the limit of {max_points} per request"
+        )
+    seen: dict[str, int] = {}
+    duplicates: list[int] = []
+    for index, point in enumerate(request.points, start=1):
+        if point.id is None:
+            continue
+        if point.id in seen:
+            duplicates += [seen[point.id], index]
+        seen.setdefault(point.id, index)
+    if duplicates:
+        dup = sorted(set(duplicates))
+        raise InstanceError("points", f"duplicate point ids at indices {dup[:20]}", dup)
+
+
+def _local_positions_m(request: RouteRequest):
+    """(n+1, 2) metres of the base and points, their (n+1, 2) lat/lon for a WGS84 request (else
+    None), and the start's position in metres (None without a start)."""
+    nodes = [request.base, *request.points]
+    start = request.start
+    if not isinstance(request.base, LatLonPoint):
+        xy = np.array([[p.x, p.y] for p in nodes])  # type: ignore[union-attr]
+        start_xy = None if start is None else np.array([start.x, start.y], dtype=np.float64)  # type: ignore[union-attr]
+        return xy, None, start_xy
+    lat_lon = np.array([[p.lat, p.lon] for p in nodes])  # type: ignore[union-attr]
+    lat0, lon0 = lat_lon[0]
+    xy = wgs84_to_local_m(lat_lon[:, 0], lat_lon[:, 1], lat0, lon0)
+    start_xy = None
+    if start is not None:
+        start_xy = wgs84_to_local_m(np.array([start.lat]), np.array([start.lon]), lat0, lon0)[0]  # type: ignore[union-attr]
+    return xy, lat_lon, start_xy
 
 
 def plan_options(request: RouteRequest) -> PlanOptions:

@@ -167,18 +167,7 @@ def evaluate_route(instance: Instance, route) -> RouteEvaluation:
         soc_arrive=energy_arrive_j / e_full,
         harvested_j=harvested_j,
     )
-    ends = np.flatnonzero(r == 0)
-    starts = np.r_[0, ends[:-1]] if r[0] != 0 else ends[:-1]
-    trips = [
-        TripFigures(
-            points=r[starts[k] + 1 : ends[k] if r[0] != 0 else ends[k + 1]].tolist(),
-            distance_m=float(trip_m[k]),
-            flight_s=float(energy.flight_time_s(trip_m[k])),
-            soc_at_return=float(arrive_at_base_j[k] / e_full),
-            hover_charge_s=float(hover_s[k]),
-        )
-        for k in range(n_trips)
-    ]
+    trips = _trip_figures(instance, r, trip_m, arrive_at_base_j, hover_s)
     final_recharge_s = float(hover_s[-1])
     counted_hover_s = float(energy.counted_recharge_s(hover_s))
     distance_m = float(leg_m.sum())
@@ -192,6 +181,24 @@ def evaluate_route(instance: Instance, route) -> RouteEvaluation:
         final_recharge_s=final_recharge_s,
         task_hover_time_s=instance.task_hover_time_s,
     )
+
+
+def _trip_figures(instance: Instance, r: np.ndarray, trip_m, arrive_at_base_j, hover_s) -> list[TripFigures]:
+    """Per-trip figures: the points between returns to base (the first trip's after the start)."""
+    energy, e_full = instance.energy, instance.energy.battery_j
+    ends = np.flatnonzero(r == 0)
+    starts = np.r_[0, ends[:-1]] if r[0] != 0 else ends[:-1]
+    stops = ends if r[0] != 0 else ends[1:]
+    return [
+        TripFigures(
+            points=r[starts[k] + 1 : stops[k]].tolist(),
+            distance_m=float(trip_m[k]),
+            flight_s=float(energy.flight_time_s(trip_m[k])),
+            soc_at_return=float(arrive_at_base_j[k] / e_full),
+            hover_charge_s=float(hover_s[k]),
+        )
+        for k in range(len(trip_m))
+    ]
 
 
 def _cumsum_within_groups(values: np.ndarray, group: np.ndarray) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 
@@ -12,6 +13,8 @@ from service.inference.decoding import Decoded, best_order_mission_time_s
 from service.inference.problems import RoutingBatch
 from service.planning.result import CLASSICAL_MODEL, DecodingReport, ModelInfo, PlanResult, Stage
 from service.timing import Budget
+
+log = logging.getLogger("uav_route.planning")
 
 
 def stage(name: str, t0: float, instance: Instance, trips, mission_s: float | None = None) -> Stage:
@@ -44,7 +47,16 @@ class Outcome:
         if refine_fn is None or budget.expired():
             return self
         t0 = time.perf_counter()
-        self.trips = refine_fn(instance, self.trips, budget.deadline, method=method, patience_s=patience_s)
+        try:
+            self.trips = refine_fn(
+                instance, self.trips, budget.deadline, method=method, patience_s=patience_s
+            )
+        except (ArithmeticError, ValueError, RuntimeError) as err:
+            # refinement only improves feasible trips: when a solver cannot take this instance
+            # (extreme parameters overflow PyVRP's integer data), the unrefined trips stand
+            log.warning("refinement failed, keeping the unrefined trips: %s: %s", type(err).__name__, err)
+            self.reason = f"refinement was skipped: {type(err).__name__}"
+            return self
         self.refined = True
         self.stages.append(
             stage("refine", t0, instance, self.trips, trips_mission_time_s(instance, self.trips))
