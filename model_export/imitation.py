@@ -11,9 +11,19 @@ continues with the end the policy itself likes best, so no arbitrary trip order 
 imposed on it. The very first move from the base carries no loss: which trip to fly
 first is the RL first-step term's to learn (model_export/train.py), and the set target
 there would only spread the first move over every trip end.
+
+Two teacher sources (the training setting `teacher`): `local_search`, the policy's own greedy
+route on fresh random instances improved by our local search (`local_search_trips`); and
+`labels`, instances and PyVRP routes of a strong-teacher label set (`uav-route label`,
+model_export/label.py) drawn by `LabelPool`, each under one of the 8 dihedral symmetries of
+the base-centred frame (a symmetry moves the points, not the trips). The targets are the
+same either way: the teacher's trips, the set of remaining trip ends at the base.
 """
 
 from __future__ import annotations
+
+import json
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -31,6 +41,78 @@ def local_search_trips(batch: InstanceBatch, routes: np.ndarray) -> list[list[li
         local_search(instance, route_to_trips([0, *map(int, route)]))
         for (instance, _), route in zip(service_instances(batch), routes)
     ]
+
+
+TEACHERS = ("local_search", "labels")
+
+
+class LabelPool:
+    """The labelled instances of a label set, by size, for the `labels` teacher.
+
+    `refresh` reads the set's manifest again and loads every shard not loaded yet (sha256
+    checked against the manifest), so a pool follows a label job that is still writing;
+    a manifest caught mid-write or a shard that does not match is left for the next
+    refresh. `draw` returns one batch of a single size."""
+
+    def __init__(self, directory: str | Path, symmetries: int = 8):
+        if not 1 <= symmetries <= 8:
+            raise ValueError(f"symmetries {symmetries!r}: 1 to 8")
+        self.directory = Path(directory)
+        self.symmetries = symmetries
+        self.files: list[str] = []
+        self.by_n: dict[int, list[tuple[np.ndarray, float, list[list[int]]]]] = {}
+        self.refresh()
+        if not len(self):
+            raise ValueError(f"{self.directory}: no labelled instances")
+
+    def __len__(self) -> int:
+        return sum(len(group) for group in self.by_n.values())
+
+    def refresh(self) -> int:
+        """Load the shards the manifest lists and the pool lacks; how many were loaded."""
+        from model_export.label import MANIFEST, _sha256
+        from service.core.trips import route_to_trips
+
+        try:
+            shards = json.loads((self.directory / MANIFEST).read_text())["shards"]
+        except (OSError, ValueError, KeyError):
+            return 0
+        loaded = 0
+        for name, entry in sorted(shards.items()):
+            path = self.directory / name
+            if name in self.files or not path.exists() or _sha256(path) != entry.get("sha256"):
+                continue
+            with np.load(path) as z:
+                co, ro = z["coord_offsets"], z["route_offsets"]
+                coords, routes, ranges = z["coords"], z["routes"], z["range_norm"]
+            for i in range(len(ranges)):
+                xy = coords[co[i] : co[i + 1]]
+                trips = route_to_trips(routes[ro[i] : ro[i + 1]].tolist())
+                self.by_n.setdefault(len(xy) - 1, []).append((xy, float(ranges[i]), trips))
+            self.files.append(name)
+            loaded += 1
+        return loaded
+
+    def draw(self, rng: np.random.Generator, batch: int) -> tuple[InstanceBatch, list[list[list[int]]]]:
+        """Up to `batch` labelled instances of one size and their trips: the size is that of a
+        label drawn uniformly from the pool; `batch` distinct instances of it, each under a
+        random symmetry, or, when the size has fewer, distinct (instance, symmetry) pairs."""
+        from service.core.features import symmetric_transforms
+
+        sizes = sorted(self.by_n)
+        counts = np.array([len(self.by_n[n]) for n in sizes], dtype=float)
+        group = self.by_n[sizes[int(rng.choice(len(sizes), p=counts / counts.sum()))]]
+        if len(group) >= batch:
+            picks = [
+                (int(i), int(rng.integers(self.symmetries))) for i in rng.permutation(len(group))[:batch]
+            ]
+        else:
+            pairs = [(i, s) for i in range(len(group)) for s in range(self.symmetries)]
+            picks = [pairs[int(j)] for j in rng.permutation(len(pairs))[:batch]]
+        coords = np.stack([symmetric_transforms(group[i][0], self.symmetries)[s] for i, s in picks])
+        ranges = np.array([group[i][1] for i, _ in picks])
+        trips = [[list(t) for t in group[i][2]] for i, _ in picks]
+        return InstanceBatch(coords=coords, range_norm=ranges), trips
 
 
 class TripTeacher:

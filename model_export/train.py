@@ -4,7 +4,10 @@ Every optimiser step draws a problem size from the current phase of the curricul
 minimises the phase's `objective` (model_export/losses.py): "rl", the REINFORCE loss of
 the baseline; "imitation", the cross-entropy of teacher-forced rollouts towards the
 policy's own greedy route after the service's local search (model_export/imitation.py);
-or "both", the REINFORCE loss and `imitation_coef` times the imitation loss.
+or "both", the REINFORCE loss and `imitation_coef` times the imitation loss. The
+imitation term's `teacher` is `local_search` (fresh random instances, the policy's greedy
+route improved by local search) or `labels` (instances and PyVRP routes of the label set
+in `label_dir`, under `label_symmetries` of the 8 symmetries; `imitation.LabelPool`).
 
 Two baselines for the REINFORCE loss:
 - `pomo` (default): one rollout per forced first point (POMO), the shared mean of an
@@ -39,14 +42,18 @@ import torch
 import torch.distributed as dist
 
 from model_export.data import InstanceBatch, sample_instances, service_instances, validation_set
-from model_export.imitation import TripTeacher, local_search_trips
+from model_export.imitation import TEACHERS, LabelPool, TripTeacher, local_search_trips
 from model_export.losses import FIRST_STEP_TARGETS, OBJECTIVES, PhaseLosses, pomo_advantage
 from model_export.model import AttentionPolicy, PolicyConfig
 from model_export.rollout import PolicyRollout
 
 BASELINES = ("pomo", "rollout")
 # The settings chosen by name, and their names (the keys of model_export/losses.py's registries).
-CHOICES = {"first_step_target": tuple(FIRST_STEP_TARGETS), "objective": tuple(OBJECTIVES)}
+CHOICES = {
+    "first_step_target": tuple(FIRST_STEP_TARGETS),
+    "objective": tuple(OBJECTIVES),
+    "teacher": TEACHERS,
+}
 
 
 def check_choices(settings) -> None:
@@ -65,9 +72,9 @@ def check_choices(settings) -> None:
 class Phase:
     """A stretch of the curriculum: sizes drawn uniformly from [n_min, n_max] for `minutes`
     of optimiser time; `lr`, `leader_coef`, `first_step_target`, `first_step_coef`,
-    `first_step_temperature`, `objective` and `imitation_coef` override the config's for this
-    phase (None: the config's). With `lr_end` the learning rate follows a cosine from the
-    phase's lr down to `lr_end` over its minutes."""
+    `first_step_temperature`, `objective`, `imitation_coef` and `teacher` override the
+    config's for this phase (None: the config's). With `lr_end` the learning rate follows a
+    cosine from the phase's lr down to `lr_end` over its minutes."""
 
     n_min: int
     n_max: int
@@ -80,6 +87,7 @@ class Phase:
     objective: str | None = None
     imitation_coef: float | None = None
     lr_end: float | None = None
+    teacher: str | None = None
 
     def __post_init__(self):
         check_choices(self)
@@ -122,6 +130,9 @@ class TrainConfig:
     objective: str = "rl"  # "imitation" of local-search teachers, or "both" (model_export/losses.py)
     imitation_batch: int = 64  # instances per optimiser step of the imitation term
     imitation_coef: float = 1.0  # weight of the imitation term when the objective is "both"
+    teacher: str = "local_search"  # of the imitation term, or "labels" (the module docstring)
+    label_dir: str = "data/labels/v1"  # the label set of the "labels" teacher (uav-route label)
+    label_symmetries: int = 8  # of the 8 dihedral symmetries, how many label batches draw from
     lr: float = 1e-4
     grad_clip: float = 1.0
     seed: int = 1234
@@ -257,6 +268,7 @@ class Trainer:
         self.history: list[dict] = []
         self._phase_losses: list[tuple[Phase, PhaseLosses]] = []
         self.val_batches, self.val_cw = reference_set(cfg.val_seed, cfg.val_per_cell, cfg.val_sizes)
+        self.labels: LabelPool | None = None  # loaded on the first step of a `labels` teacher
         self.baseline_policy: AttentionPolicy | None = None
         self.baseline_greedy_gap = float("inf")  # the frozen copy's greedy gap (%) to Clarke-Wright
         self.run_dir = Path(cfg.run_dir)
@@ -344,7 +356,8 @@ class Trainer:
         losses = self.phase_losses(phase)
         self.optimizer.zero_grad(set_to_none=True)
         term = losses.objective.backward(
-            reinforce=lambda: self.reinforce_loss(losses, n), imitation=lambda: self.imitation_loss(n)
+            reinforce=lambda: self.reinforce_loss(losses, n),
+            imitation=lambda: self.imitation_loss(n, phase.setting("teacher", self.cfg)),
         )
         torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self.cfg.grad_clip)
         self.optimizer.step()
@@ -395,10 +408,13 @@ class Trainer:
         advantage = ((length - base_len) / base_len).detach()
         return (advantage * logp).mean(), length
 
-    def imitation_loss(self, n: int) -> tuple[torch.Tensor, int, float]:
+    def imitation_loss(self, n: int, teacher: str = "local_search") -> tuple[torch.Tensor, int, float]:
         """Mean cross-entropy per decision of teacher-forced rollouts on `imitation_batch`
         instances of size n, the teacher being the policy's greedy route after local search;
-        the batch size and the mean length of those greedy routes."""
+        the batch size and the mean length of those greedy routes. With the `labels` teacher,
+        `label_imitation_loss` instead."""
+        if teacher == "labels":
+            return self.label_imitation_loss()
         batch = sample_instances(self.rng, self.cfg.imitation_batch, n)
         coords, r = _tensor(batch, self.device)
         with torch.no_grad():
@@ -407,6 +423,23 @@ class Trainer:
         _, set_logp, _, _ = self.model(coords, r, 1, teacher=teacher)
         loss = -set_logp.sum() / teacher.decisions.sum().clamp_min(1.0)
         return loss, self.cfg.imitation_batch, greedy_length.mean().item()
+
+    def label_pool(self) -> LabelPool:
+        """The label set of the `labels` teacher, loaded on first use."""
+        if self.labels is None:
+            self.labels = LabelPool(self.cfg.label_dir, self.cfg.label_symmetries)
+        return self.labels
+
+    def label_imitation_loss(self) -> tuple[torch.Tensor, int, float]:
+        """Mean cross-entropy per decision of teacher-forced rollouts towards the PyVRP trips
+        of up to `imitation_batch` labelled instances of one size (`LabelPool.draw`); the
+        batch size and the mean length of the teacher-forced rollouts."""
+        batch, trips = self.label_pool().draw(self.rng, self.cfg.imitation_batch)
+        coords, r = _tensor(batch, self.device)
+        teacher = TripTeacher(trips, coords.shape[1], self.device)
+        length, set_logp, _, _ = self.model(coords, r, 1, teacher=teacher)
+        loss = -set_logp.sum() / teacher.decisions.sum().clamp_min(1.0)
+        return loss, len(trips), length.mean().item()
 
     def validate(self) -> dict:
         """The policy's validation figures (`validation_gaps`) on the run's fixed set."""
@@ -470,6 +503,8 @@ class Trainer:
         beaten and writes the checkpoints and curve; every rank then follows its decision."""
         self.epoch += 1
         replaced = False
+        if self.labels is not None:  # the label job may have written shards since
+            self.labels.refresh()
         if self.rank == 0:
             figures = self.validate()
             row = self.epoch_row(window, phase, figures)
@@ -498,6 +533,7 @@ class Trainer:
             "train_loss": float(np.mean([w["loss"] for w in window])) if window else float("nan"),
             "train_cost": float(np.mean([w["cost"] for w in window])) if window else float("nan"),
             **{k: round(v, 3) for k, v in figures.items()},
+            **({"labels": len(self.labels)} if self.labels is not None else {}),
         }
 
     def save_epoch(self, score: float) -> None:
@@ -577,6 +613,8 @@ def main(argv: list[str] | None = None) -> int:
         "--objective", choices=CHOICES["objective"], help="rl, imitation of local search, or both"
     )
     parser.add_argument("--imitation-batch", type=int, help="instances per step of the imitation term")
+    parser.add_argument("--teacher", choices=TEACHERS, help="of the imitation term: local search or labels")
+    parser.add_argument("--label-dir", help="label set of the labels teacher (uav-route label)")
     parser.add_argument("--threads", type=int)
     parser.add_argument("--keep-epochs", action="store_true", help="keep a checkpoint of every epoch")
     args = parser.parse_args(argv)
@@ -596,6 +634,8 @@ def main(argv: list[str] | None = None) -> int:
         "first_step_temperature",
         "objective",
         "imitation_batch",
+        "teacher",
+        "label_dir",
         "threads",
     ):
         if getattr(args, name) is not None:
