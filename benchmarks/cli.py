@@ -11,12 +11,15 @@ Suites set the defaults; every flag overrides its part:
   search;
 - `quick`: a smoke run of `tables`: n = 20 and 50, one instance per cell, budgets 10 and
   50 ms, no 10 s runs;
+- `wall`: the service's latency in the caller's wall time: `uav-route serve` on loopback, one
+  kept-alive connection, concurrency 1, `auto` at 10/50/200 ms for n = 20, 50, 100, 200;
+  p50/p99 by the client's own clock against the budget (benchmarks/wall.py);
 - `policy`: the learned policy on its own (greedy, multistart over the 8 symmetries) against
   PyVRP with 10 s and Clarke-Wright, on uniform instances with the base at the centre, paper
   preset, n = 20 to 200.
 
-Writes raw.csv (one row per method and instance), summary.csv, results.md and one
-gap-against-latency PNG per size into --out (default: a new folder
+Writes raw.csv (one row per method and instance; `wall`: per request), summary.csv, results.md and
+one gap-against-latency PNG per size (not `wall`) into --out (default: a new folder
 bench-results/<suite>-<UTC time>/, which git ignores; the committed results behind
 BENCHMARKS.md are written by benchmarks/run_full.sh, which names benchmarks/results/<suite>).
 """
@@ -91,6 +94,19 @@ SUITES = {
         "instances_above_100": 6,
         "long_instances": 0,
     },
+    "wall": {
+        "sizes": [20, 50, 100, 200],
+        "sets": ["uniform-centre", "uniform-corner", "uniform-inside", "clustered"],
+        "presets": ["paper"],
+        "methods": ["auto"],
+        "budgets": [10, 50, 200],
+        "long_budget_ms": 0,
+        "instances": 8,
+        "instances_above_100": 8,
+        "long_instances": 0,
+        "requests": 200,
+        "warmup": 16,
+    },
 }
 VERSIONED = (
     "numpy",
@@ -135,6 +151,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--long-instances", type=int, default=None, help="instances per cell of the long runs"
     )
+    parser.add_argument(
+        "--requests", type=int, default=None, help="`wall`: timed requests per (n, budget) (default 200)"
+    )
     parser.add_argument("--samples", type=int, default=1280, help="sampling width (the paper's 1280)")
     parser.add_argument("--beam-width", type=int, default=1000, help="beam width (the paper's 1000)")
     parser.add_argument("--model-dir", default="checkpoints", help="exported policy directory")
@@ -153,6 +172,8 @@ def resolve(args: argparse.Namespace) -> dict:
     for key in ("sizes", "sets", "presets", "methods", "budgets", "long_budget_ms", "instances"):
         if getattr(args, key) is not None:
             config[key] = getattr(args, key)
+    if getattr(args, "requests", None) is not None:
+        config["requests"] = args.requests
     for key in ("instances_above_100", "long_instances"):
         if getattr(args, key) is not None:
             config[key] = getattr(args, key)
@@ -212,6 +233,11 @@ def run(args: argparse.Namespace) -> int:
     from benchmarks.report import write_outputs
 
     config = resolve(args)
+    if config["suite"] == "wall":
+        from benchmarks.wall import run_wall
+
+        command = f"uav-route bench {' '.join(shlex.quote(a) for a in command_line(args))}".rstrip()
+        return run_wall(args, config, command)
     try:
         methods = build_methods(
             config["methods"], config["budgets"], config["long_budget_ms"], config["long_instances"]

@@ -8,5 +8,6 @@ mkdir -p benchmarks/results && lscpu > benchmarks/results/lscpu.txt
 $PY -m benchmarks --suite tables --out benchmarks/results/tables "$@"
 $PY -m benchmarks --suite large --out benchmarks/results/large "$@"
 $PY -m benchmarks --suite policy --out benchmarks/results/policy "$@"
+$PY -m benchmarks --suite wall --out benchmarks/results/wall
 $PY benchmarks/load.py --out benchmarks/results/load
 $PY -m benchmarks.writeup

@@ -333,6 +333,22 @@ def strip_title(text: str) -> tuple[str, str]:
     return "\n".join(body[:split]).strip(), "\n".join(body[split:]).strip()
 
 
+WALL_INTRO = (
+    "Does the service hold `latency_budget_ms` for the caller? `uav-route bench --suite wall` "
+    "(benchmarks/wall.py) posts seeded `auto` requests one at a time over one kept-alive loopback "
+    "connection and times each with the client's own clock. The target is a p99 within the budget "
+    "+ 2 ms. Server `wall_ms` is the response's own figure (the request's arrival to its body "
+    "ready); the rest of the client's time is the transport (uvicorn, loopback, httpx)."
+)
+
+
+def strip_wall(text: str) -> tuple[str, str]:
+    """(header bullet lines, table) of the wall suite's results.md."""
+    lines = [line for line in text.splitlines() if not line.startswith("# ")]
+    split = next((i for i, line in enumerate(lines) if line.startswith("|")), len(lines))
+    return "\n".join(lines[:split]).strip(), "\n".join(lines[split:]).strip()
+
+
 def build(results: Path, notes: Path | None) -> str:
     parts = [
         "# Benchmarks",
@@ -357,12 +373,13 @@ def build(results: Path, notes: Path | None) -> str:
         "uav-route bench --out benchmarks/results/tables                 # n = 20..200, every method",
         "uav-route bench --suite large --out benchmarks/results/large    # n = 500, 1000",
         "uav-route bench --suite policy --out benchmarks/results/policy  # the policy alone vs PyVRP 10 s",
+        "uav-route bench --suite wall --out benchmarks/results/wall      # budgets in the caller's wall time",
         "python benchmarks/load.py --out benchmarks/results/load         # HTTP load",
         "python -m benchmarks.writeup                                    # this file",
         "uav-route bench --quick               # a smoke run in about a minute",
         "```",
         "",
-        "`benchmarks/run_full.sh` runs the first five in order. Without `--out`, `uav-route bench` "
+        "`benchmarks/run_full.sh` runs the first six in order. Without `--out`, `uav-route bench` "
         "writes into a new `bench-results/<suite>-<UTC time>/` folder (git-ignored).",
         "",
         "## Setting",
@@ -455,6 +472,10 @@ def build(results: Path, notes: Path | None) -> str:
             )
             parts += [f"![gap against latency, {p.stem}](benchmarks/results/{suite}/{p.name})" for p in pngs]
             parts.append("")
+    wall = results / "wall" / "results.md"
+    if wall.is_file():
+        header, tables = strip_wall(wall.read_text(encoding="utf-8"))
+        parts += ["## Budgets in the caller's wall time", "", WALL_INTRO, "", header, "", tables, ""]
     load = results / "load" / "load.md"
     if load.is_file():
         text = load.read_text(encoding="utf-8").replace("# Service load", "## Service load", 1)

@@ -5,9 +5,17 @@ recompute every leg's figures by hand from the coordinates.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -102,7 +110,10 @@ def check_route_response(payload: dict[str, Any], body: dict[str, Any]) -> Insta
         no_harvest = energy - joules_per_m * d
         harvested = 0.0
         if b == 0:
-            harvested = min(float(instance.charger.approach_harvest_j(d, instance.speed_mps, instance.flight_power_w)), e_full - no_harvest)
+            harvested = min(
+                float(instance.charger.approach_harvest_j(d, instance.speed_mps, instance.flight_power_w)),
+                e_full - no_harvest,
+            )
             trip_rows.append((trip_m, no_harvest + harvested))
         assert close(leg["harvested_j"], harvested), (k, leg["harvested_j"], harvested)
         energy = no_harvest + harvested
@@ -141,3 +152,58 @@ def check_geodesic_legs(payload: dict[str, Any], body: dict[str, Any], rtol: flo
         p, q = nodes[leg["from"]], nodes[leg["to"]]
         geodesic_m = Geodesic.WGS84.Inverse(p["lat"], p["lon"], q["lat"], q["lon"])["s12"]
         assert math.isclose(leg["distance_m"], geodesic_m, rel_tol=rtol), (leg, geodesic_m)
+
+
+# --- a real `uav-route serve` on a free loopback port (the shipped model in checkpoints/) ---
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@contextlib.contextmanager
+def live_server(log_dir: Path, *flags: str, timeout_s: float = 120.0) -> Iterator[str]:
+    """`uav-route serve` in a subprocess on 127.0.0.1 and a free port, UAV_ROUTE_* variables cleared;
+    yields its base URL once /readyz answers 200; SIGTERM on exit. Its output is in log_dir."""
+    import httpx
+
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("UAV_ROUTE_")}
+    env["PYTHONPATH"] = str(REPO)
+    log_path = log_dir / f"server-{port}.log"
+    command = [
+        sys.executable,
+        "-m",
+        "service.cli",
+        "serve",
+        "--host",
+        "127.0.0.1",
+        "--port",
+        str(port),
+        *flags,
+    ]
+    with log_path.open("w") as log:
+        proc = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=REPO)
+        url = f"http://127.0.0.1:{port}"
+        try:
+            deadline = time.monotonic() + timeout_s
+            while True:
+                assert proc.poll() is None, f"server exited early:\n{log_path.read_text()}"
+                assert time.monotonic() < deadline, (
+                    f"server not ready in {timeout_s} s:\n{log_path.read_text()}"
+                )
+                with contextlib.suppress(httpx.HTTPError):
+                    if httpx.get(f"{url}/readyz", timeout=2.0).status_code == 200:
+                        break
+                time.sleep(0.1)
+            yield url
+        finally:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+                try:
+                    proc.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()

@@ -309,3 +309,18 @@ def test_bench_help_describes_suites_by_what_they_measure():
     assert not re.search(r"issue \d", text), text
     for suite in ("tables", "large", "quick", "policy"):
         assert f"`{suite}`" in text
+
+
+def test_wall_suite_times_the_service_with_the_clients_clock(tmp_path):
+    from benchmarks.writeup import build
+
+    out = tmp_path / "wall"
+    argv = ["--suite", "wall", "--sizes", "20", "--budgets", "50", "--requests", "3", "--out", str(out)]
+    assert bench_main([*argv, "--model-dir", str(REPO / "checkpoints")]) == 0
+    text = (out / "results.md").read_text()
+    assert "one kept-alive connection, concurrency 1" in text and "| 20 | 50 | 3 |" in text
+    rows = list(csv.DictReader((out / "raw.csv").open()))
+    assert len(rows) == 3 and all(r["status"] == "200" for r in rows)
+    for row in rows:  # the server's own figures are under the client's
+        assert float(row["compute_ms"]) <= float(row["server_wall_ms"]) <= float(row["client_ms"])
+    assert "## Budgets in the caller's wall time" in build(tmp_path, None)

@@ -156,6 +156,7 @@ class RouteMetricsMiddleware:
             await send(message)
 
         start = time.perf_counter()
+        state["arrived"] = start  # the request's budget starts here (service.api.routes.post_route)
         self.metrics.in_flight.inc()
         try:
             await self.app(scope, receive, send_wrapper)

@@ -288,25 +288,39 @@ def _route(
             "uav",
         )
     decoding = checked.decoding
-    body = build_response(
-        parsed.instance, parsed.frame, checked.evaluation, decoding.to_dict(), checked.model.to_dict()
-    )
+    report = decoding.to_dict()
+    report["wall_ms"] = WALL_MS_PLACEHOLDER  # set once the body is serialised
+    body = build_response(parsed.instance, parsed.frame, checked.evaluation, report, checked.model.to_dict())
     strategy = strategy_label(decoding.strategy)
     if request.include_geojson:
         body["geojson"] = json.loads(_render("geojson", body, parsed)[0])
     if fmt == "json":
-        content, media_type = json.dumps(body, allow_nan=False).encode("utf-8"), "application/json"
+        content, wall_ms = _json_with_wall_ms(body, budget)
+        media_type = "application/json"
     else:
         content, media_type = _render(fmt, body, parsed)
+        wall_ms = budget.elapsed_ms()
 
     metrics.instance_points.observe(parsed.instance.n_points)
     metrics.inference_duration.labels(strategy=strategy).observe(decoding.compute_ms / 1000.0)
-    if budget.elapsed_ms() > budget_ms:
+    if wall_ms > budget_ms:  # the caller's budget, counted from the request's arrival
         metrics.budget_misses.labels(strategy=strategy).inc()
     cause = checked.fallback_cause or ("planner" if decoding.fallback else None)
     if cause is not None:
         metrics.fallbacks.labels(cause=cause).inc()
     return RouteOutcome(content, media_type, strategy)
+
+
+WALL_MS_PLACEHOLDER = -1.0  # a value no measurement takes; serialised as `"wall_ms": -1.0`
+
+
+def _json_with_wall_ms(body: dict[str, Any], budget) -> tuple[bytes, float]:
+    """The JSON body with `decoding.wall_ms`: the server's time from the request's arrival to this
+    body being ready, serialisation included (measured after it, then written into it)."""
+    content = json.dumps(body, allow_nan=False).encode("utf-8")
+    wall_ms = round(budget.elapsed_ms(), 3)
+    # Only the key can match: a client's string would have its quotes escaped in the JSON.
+    return content.replace(b'"wall_ms": -1.0', b'"wall_ms": ' + repr(wall_ms).encode(), 1), wall_ms
 
 
 ROUTE_REQUEST_BODY = {
@@ -349,7 +363,9 @@ async def post_route(
         Query(description="json (default), geojson, plan (QGroundControl) or wpl (QGC waypoint list)"),
     ] = "json",
 ) -> Response:
-    started = time.perf_counter()
+    # The budget is the caller's: it counts from the request's arrival in the app (the metrics
+    # middleware's clock, before routing and the body's read and parse).
+    started = getattr(request.state, "arrived", None) or time.perf_counter()
     settings: Settings = request.app.state.settings
     _check_content_type(request)
     raw = await _read_body(request, settings.max_body_bytes, settings.body_timeout_s)
