@@ -1,0 +1,165 @@
+"""Fleets at one charging site (PROBLEM.md section 7): the evaluator, the pad rule, the planner."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from service.core.charging import ChargerParams
+from service.core.evaluate import InfeasibleRouteError, evaluate_route
+from service.core.fleet import FleetError, FleetInstance, FleetUav, PadUse, evaluate_fleet, schedule_problems
+from service.core.start import StartState
+from service.core.uav import UavParams
+from service.planning import ClassicalPlanner, PlanOptions
+from service.planning.fleet import plan_fleet, round_robin_plan
+from service.timing import Budget
+
+# PROBLEM.md section 7's worked example
+EXAMPLE_UAV = UavParams(flight_power_override_w=60.0, hover_power_override_w=80.0)
+EXAMPLE_CHARGER = ChargerParams(max_charge_power_w=100.0)
+EXAMPLE_POINTS = [(4000, 0), (1000, 0), (-4000, 0), (-1000, 0), (0, 4000), (0, 1000), (0, -4000), (0, -1000)]
+EXAMPLE_ROUTES = [[0, 1, 2, 0, 5, 6, 0], [0, 3, 4, 0, 7, 8, 0]]
+
+
+def example_fleet(pads: int = 1, **kwargs) -> FleetInstance:
+    uavs = [FleetUav("a", EXAMPLE_UAV), FleetUav("b", EXAMPLE_UAV)]
+    return FleetInstance.build((0, 0), EXAMPLE_POINTS, uavs, charger=EXAMPLE_CHARGER, pads=pads, **kwargs)
+
+
+def test_worked_example_second_uav_waits_the_first_ones_charge():
+    ev = evaluate_fleet(example_fleet(), EXAMPLE_ROUTES)
+    a, b = ev.uavs
+    # each trip: 8000 m at 6 J/m = 48 000 J, approach harvest (60 + 100) W * 100 s = 16 000 J
+    assert a.evaluation.legs.harvested_j[2] == pytest.approx(16000.0)
+    assert a.evaluation.trips[0].hover_charge_s == pytest.approx(320.0)
+    assert a.wait_s == pytest.approx((0.0, 0.0))
+    assert b.wait_s[0] == pytest.approx(a.evaluation.trips[0].hover_charge_s)
+    assert b.wait_s[0] == pytest.approx(320.0)
+    assert a.charge_start_s[0] == pytest.approx(800.0)
+    assert b.charge_start_s[0] == pytest.approx(1120.0)
+    assert a.finish_s == pytest.approx(1920.0)
+    assert b.finish_s == pytest.approx(2240.0)
+    assert ev.makespan_s == pytest.approx(2240.0)
+    assert ev.total_time_s == pytest.approx(4160.0)
+    assert ev.flight_time_s == pytest.approx(3200.0)
+    kinds = [(e.uav, e.kind, e.start_s, e.end_s) for e in ev.timeline if e.kind != "flight"]
+    assert kinds == [(0, "charge", 800.0, 1120.0), (1, "wait", 800.0, 1120.0), (1, "charge", 1120.0, 1440.0)]
+
+
+def test_worked_example_two_pads_no_wait_and_recharge_after_last_trip():
+    ev = evaluate_fleet(example_fleet(pads=2), EXAMPLE_ROUTES)
+    assert [u.total_wait_s for u in ev.uavs] == [0.0, 0.0]
+    assert ev.makespan_s == pytest.approx(1920.0)
+    ev = evaluate_fleet(example_fleet(recharge_after_last_trip=True), EXAMPLE_ROUTES)
+    # a lands at 1920 and charges to 2240; b lands at 2240 as the pad frees and charges to 2560
+    assert ev.uavs[0].finish_s == pytest.approx(2240.0)
+    assert ev.uavs[1].finish_s == pytest.approx(2560.0)
+
+
+def test_fleet_of_one_equals_the_single_uav_evaluator():
+    fleet = FleetInstance.build(
+        (0, 0), EXAMPLE_POINTS, [FleetUav("only", EXAMPLE_UAV)], charger=EXAMPLE_CHARGER
+    )
+    route = [0, 1, 2, 0, 3, 4, 0, 5, 6, 0, 7, 8, 0]
+    ev = evaluate_fleet(fleet, [route])
+    single = evaluate_route(fleet.single(), route)
+    assert ev.makespan_s == pytest.approx(single.mission_time_s, rel=1e-12)
+    assert ev.uavs[0].total_wait_s == 0.0
+
+
+def test_evaluator_rejects_broken_routes():
+    fleet = example_fleet()
+    with pytest.raises(InfeasibleRouteError, match="points no UAV visits"):
+        evaluate_fleet(fleet, [[0, 1, 2, 0], [0, 3, 4, 0, 7, 8, 0]])
+    with pytest.raises(InfeasibleRouteError, match="more than once"):
+        evaluate_fleet(fleet, [[0, 1, 2, 0, 5, 6, 0], [0, 1, 3, 4, 0, 7, 8, 0]])
+    far = UavParams(flight_power_override_w=60.0, hover_power_override_w=80.0, battery_wh=10.0)
+    weak = FleetInstance.build(
+        (0, 0), EXAMPLE_POINTS, [FleetUav("a", EXAMPLE_UAV), FleetUav("b", far)], charger=EXAMPLE_CHARGER
+    )
+    with pytest.raises(InfeasibleRouteError, match=r"uavs\[1\].*safe range"):
+        evaluate_fleet(weak, EXAMPLE_ROUTES)
+
+
+def test_schedule_checks_catch_overbooked_pads_and_idle_waits():
+    two = [PadUse(0, "charge", 0, 0.0, 10.0, 0), PadUse(1, "charge", 0, 5.0, 15.0, 0)]
+    assert any("at once" in p for p in schedule_problems(1, two))
+    idle = [
+        PadUse(0, "flight", 0, 0.0, 5.0),
+        PadUse(0, "wait", 0, 5.0, 8.0),
+        PadUse(0, "charge", 0, 8.0, 9.0, 0),
+    ]
+    assert any("while a pad is free" in p for p in schedule_problems(1, idle))
+
+
+def test_bad_fleets_name_the_field_and_indices():
+    u = FleetUav("a", EXAMPLE_UAV)
+    with pytest.raises(FleetError) as err:
+        FleetInstance.build((0, 0), EXAMPLE_POINTS, [u, FleetUav("b"), FleetUav("a")])
+    assert err.value.field == "uavs.id" and err.value.uav_indices == [0, 2]
+    with pytest.raises(FleetError) as err:
+        FleetInstance.build((0, 0), EXAMPLE_POINTS, [u], pads=0)
+    assert err.value.field == "pads"
+    with pytest.raises(FleetError) as err:
+        FleetInstance.build((0, 0), [(1000, 0), (15000, 0)], [u, FleetUav("b")])
+    assert err.value.field == "points" and err.value.point_indices == [2]
+    lost = FleetUav("b", EXAMPLE_UAV, StartState.at(30000, 0, 0.3))
+    with pytest.raises(FleetError) as err:
+        FleetInstance.build((0, 0), EXAMPLE_POINTS, [u, lost])
+    assert err.value.field == "uavs[1].start" and err.value.uav_indices == [1]
+
+
+def test_points_only_a_long_range_uav_serves_go_to_it():
+    short = UavParams(battery_wh=15.0)
+    fleet = FleetInstance.build(
+        (0, 0), [(1000, 0), (9000, 0), (0, 1500)], [FleetUav("s", short), FleetUav("l")], pads=1
+    )
+    assert not fleet.reach()[0, 2] and fleet.reach()[1, 2]
+    plan = plan_fleet(fleet, ClassicalPlanner(reason=None), PlanOptions(refine=False), Budget.start(500))
+    assert 2 in plan.routes[1]
+    evaluate_fleet(fleet, plan.routes)
+
+
+def random_fleet(seed: int, start: bool) -> FleetInstance:
+    rng = np.random.default_rng(seed)
+    n, n_uavs, pads = int(rng.integers(20, 81)), int(rng.integers(2, 5)), int(rng.integers(1, 3))
+    points = rng.uniform(-5000, 5000, (n, 2))
+    uavs = [
+        FleetUav(
+            f"u{i}",
+            UavParams(battery_wh=float(rng.choice([43.8, 35.0])), speed_mps=float(rng.choice([10, 12]))),
+        )
+        for i in range(n_uavs)
+    ]
+    if start:
+        uavs[0] = FleetUav("u0", uavs[0].uav, StartState.at(1500.0, -800.0, 0.6))
+    charger = ChargerParams(max_charge_power_w=87.6)
+    return FleetInstance.build((0, 0), points, uavs, charger=charger, pads=pads)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_random_fleets_pass_the_evaluator_and_beat_round_robin(seed):
+    fleet = random_fleet(seed, start=seed % 3 == 0)
+    planner, options = ClassicalPlanner(reason=None), PlanOptions(refine=False)
+    plan = plan_fleet(fleet, planner, options, Budget.start(300))
+    ev = evaluate_fleet(fleet, plan.routes)
+    assert ev.cost == pytest.approx(plan.cost, rel=1e-9)
+    naive = round_robin_plan(fleet, planner, options, Budget.start(300))
+    assert ev.makespan_s <= naive.cost[0] * (1 + 1e-9)
+    assert plan.compute_ms < 300 + 150
+
+
+def test_total_time_objective():
+    fleet = random_fleet(3, start=False)
+    fleet = FleetInstance.build(
+        fleet.coords_m[0],
+        fleet.coords_m[1:],
+        fleet.uavs,
+        charger=fleet.charger,
+        pads=fleet.pads,
+        objective="total_time",
+    )
+    planner, options = ClassicalPlanner(reason=None), PlanOptions(refine=False)
+    ev = evaluate_fleet(fleet, plan_fleet(fleet, planner, options, Budget.start(300)).routes)
+    naive = evaluate_fleet(fleet, round_robin_plan(fleet, planner, options, Budget.start(300)).routes)
+    assert ev.total_time_s <= naive.total_time_s * (1 + 1e-9)
