@@ -16,7 +16,9 @@ from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
 from service import __version__
+from service.api.docs import docs_urls, install_docs
 from service.api.errors import install_handlers
+from service.api.fleet_schemas import FleetResponse
 from service.api.metrics import Metrics, RouteMetricsMiddleware
 from service.api.planning import load_planner
 from service.api.routes import router
@@ -45,7 +47,7 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
     request_schema = RouteRequest.model_json_schema(ref_template="#/components/schemas/{model}")
     components.update(request_schema.pop("$defs", {}))
     components["RouteRequest"] = request_schema
-    for model in (RouteResponse, QgcPlan):  # the 200 bodies of /route (a oneOf: json or plan)
+    for model in (RouteResponse, QgcPlan, FleetResponse):  # the 200 bodies of /route (a oneOf)
         response_schema = model.model_json_schema(
             ref_template="#/components/schemas/{model}", mode="serialization"
         )
@@ -89,7 +91,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             app.state.planner = None
             metrics.close()
 
-    app = FastAPI(title="uav-route", version=__version__, description=DESCRIPTION, lifespan=lifespan)
+    app = FastAPI(
+        title="uav-route", version=__version__, description=DESCRIPTION, lifespan=lifespan, **docs_urls()
+    )
     app.state.settings = settings
     app.state.metrics = metrics
     app.state.api_key = settings.read_api_key()
@@ -97,6 +101,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_handlers(app)
     app.include_router(router)
     app.include_router(web_router)
+    if app.docs_url is None:  # the offline assets are installed: serve /docs and /redoc from them
+        install_docs(app)
     app.add_middleware(RouteMetricsMiddleware, metrics=metrics)
     app.openapi = lambda: build_openapi(app)  # type: ignore[method-assign]
     return app
