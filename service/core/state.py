@@ -1,14 +1,18 @@
 """Step-by-step decoding state and feasibility mask of the paper's decoder (batched numpy).
 
-A node i > 0 may be chosen when it is unvisited and the UAV can reach it and still
-fly back: d(current, i) + d(i, 0) <= remaining range. The base may be chosen when the
-UAV is not already there. Once every point is visited the only move is the base,
+A node i > 0 may be chosen when it is unvisited and the UAV can reach it, hover there for
+its task and still fly back: d(current, i) + hover_m[i] + d(i, 0) <= remaining range
+(`hover_m`: the task hover's energy as flight distance, PROBLEM.md section 6; none: 0).
+Moving to i spends d(current, i) + hover_m[i] of the range. The base may be chosen when
+the UAV is not already there. Once every point is visited the only move is the base,
 and a finished rollout stays there. Works in any consistent length unit (metres or
 the policy's normalised frame).
 
 The rules have one home each here, on arrays the caller owns (so the decoder's hot loops
-reuse their buffers): `reach` and `feasible_mask` (the mask), `advance` (a move, batched) and
-`advance_one` (the same move on one rollout's Python scalars, the latency-critical path).
+reuse their buffers): `home_cost`, `reach` and `feasible_mask` (the mask), `advance` (a move,
+batched) and `advance_one` (the same move on one rollout's Python scalars, the
+latency-critical path). Without hovers (`hover_m` None) no hover term is added anywhere, so
+those routes are exactly the hover-free rule's.
 `DecodingState` is the immutable form the tests and the beam search use; the torch mirror
 for training is `model_export/env.py`.
 """
@@ -23,9 +27,16 @@ import numpy as np
 MASK_RTOL = 1e-10
 
 
-def reach(from_current: np.ndarray, depot_distance: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """d(current, i) + d(i, 0): the range a move to i commits (fly there, then home)."""
-    return np.add(from_current, depot_distance, out=out)
+def home_cost(depot_distance: np.ndarray, hover_m: np.ndarray | None = None) -> np.ndarray:
+    """hover_m[i] + d(i, 0): what choosing i commits besides the flight to it (its task hover,
+    then the way home); `depot_distance` itself without hovers. Computed once per rollout batch."""
+    return depot_distance if hover_m is None else hover_m + depot_distance
+
+
+def reach(from_current: np.ndarray, home: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """d(current, i) + hover_m[i] + d(i, 0): the range a move to i commits (fly there, hover,
+    then home); `home` is `home_cost(depot_distance, hover_m)` (the depot distances without hovers)."""
+    return np.add(from_current, home, out=out)
 
 
 def feasible_mask(
@@ -64,30 +75,36 @@ def advance(
     unvisited: np.ndarray,
     n_visited: np.ndarray,
     length: np.ndarray,
+    hover: np.ndarray | None = None,
 ) -> None:
     """Move every rollout to its `selected` node, `step` = d(current, selected) away, in place.
 
-    The base recharges to `max_trip`; a point spends `step` of the range and, the first time,
-    counts as visited. Column 0 of `unvisited` is left False after a base visit (ignored).
+    The base recharges to `max_trip`; a point spends `step` (plus `hover`, the task hover of
+    each selected node as distance, when given) of the range and, the first time, counts as
+    visited; `length` counts the flight only. Column 0 of `unvisited` is left False after a
+    base visit (ignored).
     """
     rows = np.arange(len(selected))
     at_base = selected == 0
     n_visited += unvisited[rows, selected] & ~at_base
     unvisited[rows, selected] = False
-    np.subtract(remaining, step, out=remaining)
+    np.subtract(remaining, step if hover is None else step + hover, out=remaining)
     np.copyto(remaining, max_trip, where=at_base)
     length += step
 
 
-def advance_one(node: int, step: float, remaining: float, max_trip: float, unvisited: np.ndarray):
+def advance_one(
+    node: int, step: float, remaining: float, max_trip: float, unvisited: np.ndarray, hover: float = 0.0
+):
     """`advance` for one rollout on Python scalars (the same arithmetic): the range left after
-    the move and whether it visited a new point; marks the point in `unvisited` (N+1,)."""
+    the move and whether it visited a new point; marks the point in `unvisited` (N+1,).
+    `hover` is the node's task hover as distance (0.0 without hovers: step + 0.0 == step)."""
     if node == 0:
         return max_trip, False
     if unvisited[node]:
         unvisited[node] = False
-        return remaining - step, True
-    return remaining - step, False
+        return remaining - (step + hover), True
+    return remaining - (step + hover), False
 
 
 @dataclass(frozen=True)
@@ -105,10 +122,17 @@ class DecodingState:
     # gives each row's problem and `depot_distance` is (1, N+1) or (B, N+1)
     distance: np.ndarray | None = field(default=None, repr=False)
     group: np.ndarray | None = field(default=None, repr=False)
+    # each node's task hover as distance, laid out as `depot_distance` ((1, N+1) or (B, N+1));
+    # None: no hovers (the hover-free rule, no extra work)
+    hover_m: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
-    def initial(cls, coords: np.ndarray, max_trip, batch_size: int | None = None) -> DecodingState:
-        """Everyone at the base with a full range; 2-D `coords` is shared by `batch_size` rows."""
+    def initial(
+        cls, coords: np.ndarray, max_trip, batch_size: int | None = None, hover_m: np.ndarray | None = None
+    ) -> DecodingState:
+        """Everyone at the base with a full range; 2-D `coords` is shared by `batch_size` rows.
+
+        `hover_m` (N+1,) or like the depot distances: each node's task hover as distance."""
         coords = np.asarray(coords, dtype=np.float64)
         if coords.ndim == 2:
             coords = coords[None]
@@ -116,6 +140,8 @@ class DecodingState:
         nodes = coords.shape[1]
         depot_distance = np.hypot(*np.moveaxis(coords - coords[:, :1, :], -1, 0))
         max_trip = np.broadcast_to(np.asarray(max_trip, dtype=np.float64), (batch,)).copy()
+        if hover_m is not None:
+            hover_m = np.asarray(hover_m, dtype=np.float64).reshape(-1, nodes)
         return cls(
             coords=coords,
             depot_distance=depot_distance,
@@ -125,6 +151,7 @@ class DecodingState:
             visited=np.zeros((batch, nodes), dtype=bool),
             n_visited=np.zeros(batch, dtype=np.int64),
             length=np.zeros(batch),
+            hover_m=hover_m,
         )
 
     @property
@@ -155,7 +182,7 @@ class DecodingState:
 
     def mask(self) -> np.ndarray:
         """(B, N+1) bool: True where the node may be chosen next."""
-        reach_m = reach(self.distances_from_current(), self.depot_distance)
+        reach_m = reach(self.distances_from_current(), home_cost(self.depot_distance, self.hover_m))
         return feasible_mask(
             reach_m, self.remaining, self.max_trip, ~self.visited, self.current, self.all_visited
         )
@@ -172,7 +199,10 @@ class DecodingState:
             step = self.distance[self.group, self.current, selected]
         remaining, n_visited, length = self.remaining.copy(), self.n_visited.copy(), self.length.copy()
         unvisited = ~self.visited
-        advance(selected, step, self.max_trip, remaining, unvisited, n_visited, length)
+        hover = None
+        if self.hover_m is not None:
+            hover = self.hover_m[0, selected] if self.hover_m.shape[0] == 1 else self.hover_m[rows, selected]
+        advance(selected, step, self.max_trip, remaining, unvisited, n_visited, length, hover)
         visited = ~unvisited
         visited[:, 0] = False
         return replace(
@@ -189,6 +219,9 @@ class DecodingState:
             depot_distance=self.depot_distance[index]
             if self.depot_distance.shape[0] > 1
             else self.depot_distance,
+            hover_m=self.hover_m[index]
+            if self.hover_m is not None and self.hover_m.shape[0] > 1
+            else self.hover_m,
             max_trip=self.max_trip[index],
             current=self.current[index],
             remaining=self.remaining[index],

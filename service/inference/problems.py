@@ -6,8 +6,8 @@ every sector is padded to the largest sector's size with dummy nodes placed at t
 which start out visited, so no rollout can ever choose them (the encoder still sees them;
 equal-count sectors keep that to at most one dummy per sector).
 
-Masks and costs work in base-centred metres (`coords_m`); only the encoder's input is
-normalised, by `service.core.features.normalise_coords`.
+Masks and costs work in base-centred metres (`coords_m`; task hovers as distance,
+`hover_m`); only the encoder's input is normalised, by `service.core.features.normalise_coords`.
 """
 
 from __future__ import annotations
@@ -78,6 +78,16 @@ class RoutingBatch:
         """(G, N+1, N+1) distances; [g, i, j] computed as DecodingState.distances_from_current does."""
         diff = self.coords_m[:, None, :, :] - self.coords_m[:, :, None, :]
         return np.hypot(diff[..., 0], diff[..., 1])
+
+    @cached_property
+    def hover_m(self) -> np.ndarray | None:
+        """(G, N+1) each local node's task hover as distance (`Instance.hover_m`), 0 for the base
+        and the dummy nodes; None when the instance has no hover times."""
+        if self.instance.hover_s is None:
+            return None
+        hover = self.instance.hover_m[self.node_index]  # dummies map to index 0: the base, 0
+        hover[:, 0] = 0.0
+        return hover
 
     @property
     def groups(self) -> int:

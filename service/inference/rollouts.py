@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.cancellation import cancelled
-from service.core.state import DecodingState, advance, advance_one, feasible_mask, reach
+from service.core.state import DecodingState, advance, advance_one, feasible_mask, home_cost, reach
 from service.inference.contract import DecodeContext, DecodingError
 from service.inference.onnx_policy import EncoderCache
 from service.inference.problems import RoutingBatch
@@ -42,10 +42,14 @@ NO_MOVE = "a rollout has no feasible move (a point is at the very edge of the ra
 
 def initial_state(batch: RoutingBatch, group_of_row: np.ndarray) -> DecodingState:
     """Every rollout (row g of `group_of_row`: a problem of the batch) at the base with a full
-    range, dummy nodes already visited; distances from the batch's precomputed matrices."""
+    range, dummy nodes already visited; distances from the batch's precomputed matrices, task
+    hovers from the batch (none without hover times)."""
     group_of_row = np.asarray(group_of_row, dtype=np.int64)
     rows = len(group_of_row)
     depot = batch.distance_m[:, 0, :]
+    hover = batch.hover_m
+    if hover is not None and batch.groups > 1:
+        hover = hover[group_of_row]
     max_trip = np.full(rows, batch.max_trip_m)
     visited = batch.padding[group_of_row].copy()
     return DecodingState(
@@ -59,6 +63,7 @@ def initial_state(batch: RoutingBatch, group_of_row: np.ndarray) -> DecodingStat
         length=np.zeros(rows),
         distance=batch.distance_m,
         group=group_of_row,
+        hover_m=hover,
     )
 
 
@@ -97,6 +102,8 @@ class Rollouts:
         self.shared = state.distance.shape[0] == 1
         self.group = state.group
         self.depot = state.depot_distance
+        self.hover = state.hover_m  # (1, N+1) or (B, N+1); None without hovers
+        self.home = home_cost(self.depot, self.hover)
         self.max_trip = state.max_trip
         self.points = state.n_points
         self.rows = np.arange(state.batch_size)
@@ -122,7 +129,7 @@ class Rollouts:
         return not np.logical_or.reduce(self.current) and np.minimum.reduce(self.n_visited) >= self.points
 
     def mask(self, out: np.ndarray | None = None) -> np.ndarray:
-        reach_m = reach(self.distances_from_current(), self.depot, out=self._reach)
+        reach_m = reach(self.distances_from_current(), self.home, out=self._reach)
         all_visited = self.n_visited >= self.points
         return feasible_mask(
             reach_m, self.remaining, self.max_trip, self.unvisited, self.current, all_visited, out
@@ -132,15 +139,28 @@ class Rollouts:
         if len(self.rows) == 1:  # one rollout: scalar updates, the same arithmetic
             node = int(selected[0])
             step = self.distances_from_current()[0, node]
+            hover = 0.0 if self.hover is None else self.hover[0, node]
             self.remaining[0], newly = advance_one(
-                node, step, self.remaining[0], self.max_trip[0], self.unvisited[0]
+                node, step, self.remaining[0], self.max_trip[0], self.unvisited[0], hover
             )
             self.n_visited[0] += newly
             self.length[0] += step
         else:
             step = self.distances_from_current()[self.rows, selected]
+            hover = None
+            if self.hover is not None:
+                hover = (
+                    self.hover[0, selected] if self.hover.shape[0] == 1 else self.hover[self.rows, selected]
+                )
             advance(
-                selected, step, self.max_trip, self.remaining, self.unvisited, self.n_visited, self.length
+                selected,
+                step,
+                self.max_trip,
+                self.remaining,
+                self.unvisited,
+                self.n_visited,
+                self.length,
+                hover,
             )
         self.current = selected
         self._dist = None
@@ -160,6 +180,7 @@ class Rollouts:
             length=self.length.copy(),
             distance=self.distance,
             group=self.group,
+            hover_m=self.hover,
         )
 
 
@@ -251,7 +272,10 @@ def _greedy_walk(
 ) -> tuple[list[int], DecodingState, bool]:
     """`single_greedy`'s loop on local variables: the chosen nodes, the end state, finished."""
     distance = context.batch.distance_m[0]
-    reach_from = reach(distance, distance[0])  # [i, j]: d(i, j) + d(j, 0), the same additions as a step's
+    hover = None if start.hover_m is None else start.hover_m[0]
+    # [i, j]: d(i, j) + hover_m[j] + d(j, 0), the same additions as a batched step's
+    reach_from = reach(distance, home_cost(distance[0], hover))
+    hover_of = [0.0] * len(distance) if hover is None else hover.tolist()
     unvisited = ~start.visited[0]
     max_trip = float(start.max_trip[0])
     points = start.n_points
@@ -281,7 +305,7 @@ def _greedy_walk(
             remaining_in[0] = remaining * inv_scale
             node = int(stepper.run().argmax())
         step = float(distance[current, node])
-        remaining, newly = advance_one(node, step, remaining, max_trip, unvisited)
+        remaining, newly = advance_one(node, step, remaining, max_trip, unvisited, hover_of[node])
         n_visited += newly
         length += step
         current = node
@@ -299,6 +323,7 @@ def _greedy_walk(
         length=np.array([length]),
         distance=start.distance,
         group=start.group,
+        hover_m=start.hover_m,
     )
     return steps, state, done
 

@@ -21,7 +21,9 @@ def row_mission_times(batch: RoutingBatch, group_of_row: np.ndarray, steps: np.n
     """Mission time (s) of every rollout after the best trip order and directions, (B,).
 
     The same closed form as `order_trips`: each trip flown in the direction with the lower
-    hover time, and the trip with the largest hover flown last (its recharge is free).
+    hover time, and the trip with the largest hover flown last (its recharge is free). With
+    task hovers a trip's energy is its flight plus its points' hovers as distance (the harvest
+    still that of its real final leg), and the instance's task hover time is added.
     """
     instance = batch.instance
     rows, length = steps.shape
@@ -38,14 +40,22 @@ def row_mission_times(batch: RoutingBatch, group_of_row: np.ndarray, steps: np.n
 
     final = (to == 0) & (frm != 0)
     first = (frm == 0) & (to != 0)
-    trip_m = per_trip(leg)
+    energy_m = per_trip(leg)  # each trip's energy as distance: its flight ...
+    if batch.hover_m is not None:  # ... plus the task hovers of its points
+        hover = batch.hover_m[0][to] if batch.groups == 1 else batch.hover_m[group_of_row[:, None], to]
+        energy_m = energy_m + per_trip(hover)
     final_m = per_trip(np.where(final, leg, 0.0))
     first_m = per_trip(np.where(first, leg, 0.0))
     real = per_trip(final.astype(np.float64)) > 0
     energy = instance.energy
-    recharge = np.minimum(energy.trip_recharge_s(trip_m, final_m), energy.trip_recharge_s(trip_m, first_m))
+    recharge = np.minimum(
+        energy.trip_recharge_s(energy_m, final_m), energy.trip_recharge_s(energy_m, first_m)
+    )
     recharge = np.where(real, recharge, 0.0)
-    return energy.mission_time_s(leg.sum(axis=1), energy.best_order_counted_recharge_s(recharge))
+    counted = energy.best_order_counted_recharge_s(recharge)
+    if instance.hover_s is None:
+        return energy.mission_time_s(leg.sum(axis=1), counted)
+    return energy.mission_time_s(leg.sum(axis=1), counted, instance.task_hover_time_s)
 
 
 def best_order_mission_time_s(instance: Instance, route) -> float:
