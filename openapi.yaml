@@ -40,6 +40,7 @@ paths:
                 oneOf:
                 - $ref: '#/components/schemas/RouteResponse'
                 - $ref: '#/components/schemas/QgcPlan'
+                - $ref: '#/components/schemas/FleetResponse'
             application/geo+json:
               schema:
                 type: object
@@ -257,6 +258,303 @@ components:
       required:
       - error
       title: ErrorBody
+    FleetDecodingOut:
+      properties:
+        strategy:
+          title: Strategy
+          type: string
+        compute_ms:
+          title: Compute Ms
+          type: number
+        wall_ms:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Wall Ms
+        budget_ms:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Budget Ms
+        stages:
+          items:
+            additionalProperties: true
+            type: object
+          title: Stages
+          type: array
+        fallback:
+          default: false
+          title: Fallback
+          type: boolean
+        fallback_reason:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          title: Fallback Reason
+      required:
+      - strategy
+      - compute_ms
+      title: FleetDecodingOut
+      type: object
+    FleetResponse:
+      description: The 200 body for a request with `uavs`.
+      properties:
+        objective:
+          enum:
+          - makespan
+          - total_time
+          title: Objective
+          type: string
+        makespan_s:
+          title: Makespan S
+          type: number
+        total_time_s:
+          description: the sum of every UAV's finish_s
+          title: Total Time S
+          type: number
+        flight_time_s:
+          description: the sum of every UAV's flight time
+          title: Flight Time S
+          type: number
+        pads:
+          title: Pads
+          type: integer
+        fleet:
+          items:
+            $ref: '#/components/schemas/FleetUavOut'
+          title: Fleet
+          type: array
+        timeline:
+          items:
+            $ref: '#/components/schemas/TimelineOut'
+          title: Timeline
+          type: array
+        decoding:
+          $ref: '#/components/schemas/FleetDecodingOut'
+        model:
+          anyOf:
+          - $ref: '#/components/schemas/ModelOut'
+          - type: 'null'
+          default: null
+        point_ids:
+          anyOf:
+          - items:
+              anyOf:
+              - type: string
+              - type: 'null'
+            type: array
+          - type: 'null'
+          default: null
+          title: Point Ids
+        coordinates:
+          anyOf:
+          - items:
+              additionalProperties:
+                type: number
+              type: object
+            type: array
+          - type: 'null'
+          default: null
+          title: Coordinates
+      required:
+      - objective
+      - makespan_s
+      - total_time_s
+      - flight_time_s
+      - pads
+      - fleet
+      - timeline
+      - decoding
+      title: FleetResponse
+      type: object
+    FleetTripOut:
+      properties:
+        points:
+          items:
+            type: integer
+          title: Points
+          type: array
+        distance_m:
+          title: Distance M
+          type: number
+        flight_s:
+          title: Flight S
+          type: number
+        soc_at_return:
+          title: Soc At Return
+          type: number
+        hover_charge_s:
+          title: Hover Charge S
+          type: number
+        wait_s:
+          description: time landed at the base after this trip, waiting for a free pad
+          title: Wait S
+          type: number
+        charge_start_s:
+          anyOf:
+          - type: number
+          - type: 'null'
+          description: 'when its recharge starts on a pad (null: no recharge needed or counted)'
+          title: Charge Start S
+      required:
+      - points
+      - distance_m
+      - flight_s
+      - soc_at_return
+      - hover_charge_s
+      - wait_s
+      - charge_start_s
+      title: FleetTripOut
+      type: object
+    FleetUavOut:
+      properties:
+        uav:
+          description: the UAV's id
+          title: Uav
+          type: string
+        route:
+          items:
+            type: integer
+          title: Route
+          type: array
+        trips:
+          items:
+            $ref: '#/components/schemas/FleetTripOut'
+          title: Trips
+          type: array
+        legs:
+          items:
+            $ref: '#/components/schemas/LegOut'
+          title: Legs
+          type: array
+        mission_time_s:
+          description: flight + task hovers + counted recharges (no waits)
+          title: Mission Time S
+          type: number
+        wait_s:
+          description: total time waiting for a pad
+          title: Wait S
+          type: number
+        finish_s:
+          description: 'mission_time_s + wait_s: when it lands after its last trip'
+          title: Finish S
+          type: number
+        flight_time_s:
+          title: Flight Time S
+          type: number
+        hover_charge_time_s:
+          title: Hover Charge Time S
+          type: number
+        final_recharge_s:
+          title: Final Recharge S
+          type: number
+        task_hover_time_s:
+          title: Task Hover Time S
+          type: number
+        distance_m:
+          title: Distance M
+          type: number
+        max_trip_distance_m:
+          title: Max Trip Distance M
+          type: number
+      required:
+      - uav
+      - route
+      - trips
+      - legs
+      - mission_time_s
+      - wait_s
+      - finish_s
+      - flight_time_s
+      - hover_charge_time_s
+      - final_recharge_s
+      - task_hover_time_s
+      - distance_m
+      - max_trip_distance_m
+      title: FleetUavOut
+      type: object
+    FleetUavSpec:
+      additionalProperties: false
+      description: 'One UAV of a fleet (PROBLEM.md section 7): a unique id, the `uav` fields, an optional
+        start.'
+      properties:
+        speed_mps:
+          default: 10.0
+          title: Speed Mps
+          type: number
+        battery_wh:
+          default: 43.8
+          title: Battery Wh
+          type: number
+        soc_min:
+          default: 0.2
+          title: Soc Min
+          type: number
+        mass_kg:
+          default: 1.0
+          title: Mass Kg
+          type: number
+        air_density:
+          default: 1.225
+          title: Air Density
+          type: number
+        rotor_radius_m:
+          default: 0.25
+          title: Rotor Radius M
+          type: number
+        rotor_solidity:
+          default: 0.0998
+          title: Rotor Solidity
+          type: number
+        profile_drag_coef:
+          default: 0.012
+          title: Profile Drag Coef
+          type: number
+        blade_angular_velocity:
+          default: 400.0
+          title: Blade Angular Velocity
+          type: number
+        induced_power_factor:
+          default: 0.05
+          title: Induced Power Factor
+          type: number
+        fuselage_flat_plate_m2:
+          default: 0.0079
+          title: Fuselage Flat Plate M2
+          type: number
+        flight_power_w:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Flight Power W
+        hover_power_w:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Hover Power W
+        id:
+          maxLength: 200
+          minLength: 1
+          title: Id
+          type: string
+        start:
+          anyOf:
+          - $ref: '#/components/schemas/XYStart'
+          - $ref: '#/components/schemas/LatLonStart'
+          - type: 'null'
+          default: null
+          description: this UAV's position now (the request's coordinate kind) and soc in (0, 1]; its
+            route then begins at index -1. Without it the UAV is at the base, full
+          title: Start
+      required:
+      - id
+      title: FleetUavSpec
+      type: object
     LatLonPoint:
       additionalProperties: false
       description: A WGS84 point in degrees.
@@ -572,6 +870,34 @@ components:
           default: null
           description: 'with `start`: 1-based point indices the UAV flies next, in this order'
           title: Committed
+        uavs:
+          anyOf:
+          - items:
+              $ref: '#/components/schemas/FleetUavSpec'
+            maxItems: 100
+            minItems: 1
+            type: array
+          - type: 'null'
+          default: null
+          description: 'a fleet (PROBLEM.md section 7) in place of `uav`: the response then has `fleet`,
+            `makespan_s` and `timeline` (docs/API.md); not with `uav`, `start` or `committed`'
+          title: Uavs
+        pads:
+          default: 1
+          description: 'charging pads at the base: UAVs charged at once (fleets)'
+          maximum: 1000
+          minimum: 1
+          title: Pads
+          type: integer
+        objective:
+          default: makespan
+          description: 'fleets: minimise the last UAV''s finish (ties: total flight time), or the sum
+            of every UAV''s finish time'
+          enum:
+          - makespan
+          - total_time
+          title: Objective
+          type: string
       required:
       - base
       - points
@@ -660,6 +986,43 @@ components:
       - decoding
       - model
       title: RouteResponse
+      type: object
+    TimelineOut:
+      properties:
+        uav:
+          title: Uav
+          type: string
+        kind:
+          enum:
+          - flight
+          - wait
+          - charge
+          title: Kind
+          type: string
+        trip:
+          description: index into the UAV's `trips`
+          title: Trip
+          type: integer
+        start_s:
+          title: Start S
+          type: number
+        end_s:
+          title: End S
+          type: number
+        pad:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          default: null
+          description: 'charge: the pad used (0-based)'
+          title: Pad
+      required:
+      - uav
+      - kind
+      - trip
+      - start_s
+      - end_s
+      title: TimelineOut
       type: object
     TripOut:
       properties:

@@ -96,7 +96,7 @@ def test_bad_fleets_name_the_field_and_indices():
     u = FleetUav("a", EXAMPLE_UAV)
     with pytest.raises(FleetError) as err:
         FleetInstance.build((0, 0), EXAMPLE_POINTS, [u, FleetUav("b"), FleetUav("a")])
-    assert err.value.field == "uavs.id" and err.value.uav_indices == [0, 2]
+    assert err.value.field == "uavs[2].id" and err.value.uav_indices == [0, 2]
     with pytest.raises(FleetError) as err:
         FleetInstance.build((0, 0), EXAMPLE_POINTS, [u], pads=0)
     assert err.value.field == "pads"

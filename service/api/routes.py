@@ -21,6 +21,7 @@ from pydantic import ValidationError
 
 from service.api.convert import ParsedRequest, build_response, request_to_instance
 from service.api.errors import ApiError, from_instance_error, from_validation_error
+from service.api.fleet import route_fleet
 from service.api.metrics import Metrics, strategy_label
 from service.api.planning import PlannerState, request_budget
 from service.api.schemas import ErrorBody, Readiness, RouteRequest
@@ -257,6 +258,9 @@ def _route(
         request = RouteRequest.model_validate_json(raw)
     except ValidationError as err:
         raise from_validation_error(err) from None
+    if request.uavs is not None:  # a fleet (PROBLEM.md section 7): service.api.fleet answers it
+        content, strategy = route_fleet(request, fmt, state, settings, started)
+        return RouteOutcome(content, "application/json", strategy_label(strategy))
     try:
         parsed = request_to_instance(request, max_points=settings.max_points)
     except InstanceError as err:
@@ -343,6 +347,7 @@ ROUTE_REQUEST_BODY = {
                         "oneOf": [
                             {"$ref": "#/components/schemas/RouteResponse"},
                             {"$ref": "#/components/schemas/QgcPlan"},
+                            {"$ref": "#/components/schemas/FleetResponse"},
                         ]
                     }
                 },

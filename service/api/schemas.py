@@ -79,6 +79,17 @@ class UavSpec(_Strict):
     hover_power_w: StrictFloat | None = None
 
 
+class FleetUavSpec(UavSpec):
+    """One UAV of a fleet (PROBLEM.md section 7): a unique id, the `uav` fields, an optional start."""
+
+    id: str = Field(min_length=1, max_length=200)
+    start: Start | None = Field(
+        default=None,
+        description="this UAV's position now (the request's coordinate kind) and soc in (0, 1]; its "
+        "route then begins at index -1. Without it the UAV is at the base, full",
+    )
+
+
 class ChargerSpec(_Strict):
     """Wireless charger at the base; defaults as PROBLEM.md section 3 fixes them."""
 
@@ -134,6 +145,22 @@ class RouteRequest(_Strict):
         default=None,
         max_length=10000,
         description="with `start`: 1-based point indices the UAV flies next, in this order",
+    )
+
+    uavs: list[FleetUavSpec] | None = Field(
+        default=None,
+        min_length=1,
+        max_length=100,
+        description="a fleet (PROBLEM.md section 7) in place of `uav`: the response then has `fleet`, "
+        "`makespan_s` and `timeline` (docs/API.md); not with `uav`, `start` or `committed`",
+    )
+    pads: Annotated[int, Field(strict=True, ge=1, le=1000)] = Field(
+        default=1, description="charging pads at the base: UAVs charged at once (fleets)"
+    )
+    objective: Literal["makespan", "total_time"] = Field(
+        default="makespan",
+        description="fleets: minimise the last UAV's finish (ties: total flight time), or the sum of "
+        "every UAV's finish time",
     )
 
     @field_validator("origin")

@@ -111,7 +111,7 @@ class FleetInstance:
             if u.id in seen:
                 j = seen[u.id]
                 raise FleetError(
-                    "uavs.id", f"uavs[{j}] and uavs[{i}] share the id {u.id!r}", uav_indices=[j, i]
+                    f"uavs[{i}].id", f"uavs[{j}] and uavs[{i}] share the id {u.id!r}", uav_indices=[j, i]
                 )
             seen[u.id] = i
         for i in range(len(self.uavs)):

@@ -18,7 +18,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -384,12 +383,12 @@ def plan_fleet(
     trips = plan_trips(fleet, planner, options, budget.split(TRIP_SHARE))
     scheduler = _Scheduler(fleet)
     oriented = [tuple(scheduler.t.orient(t)) for t in trips]
-    stages = [Stage("trips", (time.perf_counter() - t0) * 1000.0, math.nan)]
+    trips_ms = (time.perf_counter() - t0) * 1000.0
     t0 = time.perf_counter()
     candidates = [("lpt", scheduler.lpt(oriented)), ("round-robin", scheduler.round_robin(oriented))]
     scored = [(scheduler.cost(s)[0], name, s) for name, s in candidates]
     cost, name, state = min(scored, key=lambda x: x[0])
-    stages.append(_stage(name, t0, cost))
+    stages = [Stage("trips", trips_ms, float(cost[0])), _stage(name, t0, cost)]
     strategy = f"trips+{name}"
     if search and not budget.expired():
         t0 = time.perf_counter()

@@ -1,0 +1,236 @@
+"""POST /route with `uavs`: the request as a FleetInstance, planned, re-checked, as a FleetResponse.
+
+PROBLEM.md section 7 and docs/API.md ("Fleets"). `service.api.routes` hands a request with `uavs`
+here; a request with `uav` alone never comes here (its response is unchanged).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from service.api.convert import ROTOR_FIELDS, _check_points, _local_positions_m, build_response, plan_options
+from service.api.errors import ApiError, from_instance_error
+from service.api.planning import PlannerState, request_budget
+from service.api.schemas import LatLonPoint, LatLonStart, RouteRequest
+from service.api.settings import Settings
+from service.core.charging import ChargerParams
+from service.core.fleet import FleetError, FleetEvaluation, FleetInstance, FleetUav, evaluate_fleet
+from service.core.geo import wgs84_to_local_m
+from service.core.instance import InstanceError
+from service.core.physics import ParameterError, RotorParams
+from service.core.start import StartState
+from service.core.uav import UavParams
+from service.planning import GeoFrame
+from service.planning.fleet import FleetPlan, plan_fleet
+
+log = logging.getLogger("uav_route.fleet")
+
+
+def request_to_fleet(request: RouteRequest, max_points: int) -> tuple[FleetInstance, GeoFrame]:
+    """Validate beyond the schema and build the fleet; raises InstanceError (FleetError) naming the field."""
+    if "uav" in request.model_fields_set:
+        raise FleetError("uav", "give either `uav` (one UAV) or `uavs` (a fleet), not both")
+    for name in ("start", "committed"):
+        if getattr(request, name) is not None:
+            raise FleetError(
+                name, f"with `uavs`, each UAV's start is `uavs[i].start`; top-level `{name}` is for `uav`"
+            )
+    _check_points(request, max_points)
+    geographic = isinstance(request.base, LatLonPoint)
+    xy, lat_lon, _ = _local_positions_m(request)
+    uavs = []
+    for i, spec in enumerate(request.uavs or []):
+        try:
+            rotor = RotorParams(**{name: getattr(spec, name) for name in ROTOR_FIELDS})
+            params = UavParams(
+                speed_mps=spec.speed_mps,
+                battery_wh=spec.battery_wh,
+                soc_min=spec.soc_min,
+                rotor=rotor,
+                flight_power_override_w=spec.flight_power_w,
+                hover_power_override_w=spec.hover_power_w,
+            )
+        except ParameterError as err:
+            raise FleetError(f"uavs[{i}].{err.field.split('.')[-1]}", err.message, uav_indices=[i]) from None
+        start = None
+        if spec.start is not None:
+            if isinstance(spec.start, LatLonStart) != geographic:
+                raise FleetError(
+                    f"uavs[{i}].start", "the start must use the request's coordinate kind (x/y or lat/lon)"
+                )
+            if geographic:
+                lat0, lon0 = lat_lon[0]
+                position = wgs84_to_local_m(
+                    np.array([spec.start.lat]), np.array([spec.start.lon]), lat0, lon0
+                )[0]
+            else:
+                position = np.array([spec.start.x, spec.start.y], dtype=np.float64)
+            start = StartState(position, spec.start.soc)
+        uavs.append(FleetUav(spec.id, params, start))
+    try:
+        charger = ChargerParams(**request.charger.model_dump())
+    except ParameterError as err:
+        raise InstanceError(err.field, err.message) from None
+    hover_s = [p.hover_s for p in request.points]
+    fleet = FleetInstance.build(
+        xy[0],
+        xy[1:],
+        uavs,
+        charger=charger,
+        pads=request.pads,
+        hover_s=hover_s if any(hover_s) else None,
+        recharge_after_last_trip=request.recharge_after_last_trip,
+        objective=request.objective,
+        max_points=max_points,
+    )
+    frame = GeoFrame(
+        point_ids=[p.id for p in request.points], lat_lon_deg=lat_lon, altitude_m=request.altitude_m
+    )
+    return fleet, frame
+
+
+def fleet_error(err: InstanceError) -> ApiError:
+    error = from_instance_error(err)
+    uav_indices = getattr(err, "uav_indices", None)
+    if uav_indices:
+        error.details = [{"field": err.field, "message": err.message, "uav_indices": uav_indices}]
+        if error.reason == "invalid_instance":
+            error.reason = "fleet"
+    return error
+
+
+def route_fleet(request: RouteRequest, fmt: str, state: PlannerState, settings: Settings, started: float):
+    """The fleet answer as JSON bytes and the strategy label; raises ApiError for bad input."""
+    if fmt != "json" or request.include_geojson:
+        raise ApiError(
+            422,
+            "format: fleet answers are JSON only for now (no geojson, plan or wpl export yet)",
+            "format_input",
+            "format" if fmt != "json" else "include_geojson",
+        )
+    try:
+        fleet, frame = request_to_fleet(request, settings.max_points)
+    except InstanceError as err:
+        raise fleet_error(err) from None
+    except (ValueError, ArithmeticError) as err:
+        log.info("fleet parameters rejected: %s", err)
+        raise ApiError(
+            422, "the uav/charger parameters are out of any usable range", "invalid_instance"
+        ) from None
+    budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
+    if budget_ms > settings.max_budget_ms:
+        raise ApiError(
+            422,
+            f"latency_budget_ms: {budget_ms:g} ms is above this server's limit of {settings.max_budget_ms:g} ms",
+            "budget_limit",
+            "latency_budget_ms",
+        )
+    budget = request_budget(budget_ms, started, fleet.n_points)
+    options = plan_options(request)
+    fallback_reason = None
+    try:
+        plan = plan_fleet(fleet, state.planner, options, budget)
+        evaluation = evaluate_fleet(fleet, plan.routes)
+    except InstanceError as err:
+        raise fleet_error(err) from None
+    except Exception as err:
+        if state.planner is state.fallback:
+            raise
+        log.exception("the fleet planner failed with the learned planner; classical trips instead")
+        fallback_reason = f"the planner failed: {type(err).__name__}"
+        plan = plan_fleet(fleet, state.fallback, options, budget)
+        evaluation = evaluate_fleet(fleet, plan.routes)
+    body = fleet_body(fleet, frame, evaluation, plan, fallback_reason)
+    body["decoding"]["wall_ms"] = round(budget.elapsed_ms(), 3)
+    if not _finite(body):
+        raise ApiError(
+            422,
+            "the uav/charger parameters overflow the reported figures (non-finite times or energies)",
+            "invalid_instance",
+            "uavs",
+        )
+    return json.dumps(body, allow_nan=False).encode("utf-8"), plan.strategy
+
+
+def _finite(value) -> bool:
+    if isinstance(value, float):
+        return math.isfinite(value)
+    if isinstance(value, dict):
+        return all(_finite(v) for v in value.values())
+    if isinstance(value, list):
+        return all(_finite(v) for v in value)
+    return True
+
+
+def fleet_body(
+    fleet: FleetInstance,
+    frame: GeoFrame,
+    evaluation: FleetEvaluation,
+    plan: FleetPlan,
+    fallback_reason: str | None = None,
+) -> dict[str, Any]:
+    """The FleetResponse body; every figure from the core fleet evaluator."""
+    no_names = replace(frame, point_ids=[None] * fleet.n_points, lat_lon_deg=None)
+    entries = []
+    for figures in evaluation.uavs:
+        u = figures.index
+        points = [p for p in figures.evaluation.route if p > 0]
+        single = build_response(fleet.uav_instance(u, points), no_names, figures.evaluation, {}, {})
+        for k, trip in enumerate(single["trips"]):
+            trip["wait_s"] = figures.wait_s[k]
+            start = figures.charge_start_s[k]
+            trip["charge_start_s"] = None if math.isnan(start) else start
+        entries.append(
+            {
+                "uav": figures.id,
+                "route": single["route"],
+                "trips": single["trips"],
+                "legs": single["legs"],
+                "mission_time_s": single["mission_time_s"],
+                "wait_s": figures.total_wait_s,
+                "finish_s": figures.finish_s,
+                "flight_time_s": single["flight_time_s"],
+                "hover_charge_time_s": single["hover_charge_time_s"],
+                "final_recharge_s": single["final_recharge_s"],
+                "task_hover_time_s": single["task_hover_time_s"],
+                "distance_m": single["distance_m"],
+                "max_trip_distance_m": single["max_trip_distance_m"],
+            }
+        )
+    ids = [u.id for u in fleet.uavs]
+    model = plan.model.to_dict() if plan.model is not None and hasattr(plan.model, "to_dict") else None
+    body: dict[str, Any] = {
+        "objective": fleet.objective,
+        "makespan_s": evaluation.makespan_s,
+        "total_time_s": evaluation.total_time_s,
+        "flight_time_s": evaluation.flight_time_s,
+        "pads": fleet.pads,
+        "fleet": entries,
+        "timeline": [
+            {
+                "uav": ids[e.uav],
+                "kind": e.kind,
+                "trip": e.trip,
+                "start_s": e.start_s,
+                "end_s": e.end_s,
+                "pad": e.pad,
+            }
+            for e in evaluation.timeline
+        ],
+        "decoding": {
+            **plan.report(),
+            "fallback": fallback_reason is not None,
+            "fallback_reason": fallback_reason,
+        },
+        "model": model,
+        "point_ids": frame.point_ids if any(i is not None for i in frame.point_ids) else None,
+    }
+    if frame.lat_lon_deg is not None:
+        body["coordinates"] = [{"lat": float(a), "lon": float(b)} for a, b in frame.lat_lon_deg]
+    return body

@@ -1,0 +1,119 @@
+"""POST /route with `uavs` (PROBLEM.md section 7, docs/API.md "Fleets")."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from service.api.app import create_app
+from service.api.settings import Settings
+from service.core.charging import ChargerParams
+from service.core.fleet import FleetInstance, FleetUav, evaluate_fleet
+from service.core.start import StartState
+from service.core.uav import UavParams
+
+POINTS = [(4000, 0), (1000, 0), (-4000, 0), (-1000, 0), (0, 4000), (0, 1000), (0, -4000), (0, -1000)]
+POWERS = {"flight_power_w": 60.0, "hover_power_w": 80.0}
+REQUEST = {
+    "base": {"x": 0.0, "y": 0.0},
+    "points": [{"x": float(x), "y": float(y)} for x, y in POINTS],
+    "uavs": [{"id": "a", **POWERS}, {"id": "b", **POWERS, "start": {"x": 500.0, "y": 0.0, "soc": 0.9}}],
+    "charger": {"max_charge_power_w": 100.0},
+    "pads": 1,
+    "latency_budget_ms": 300,
+}
+
+
+@pytest.fixture(scope="module")
+def client():
+    with TestClient(create_app(Settings(degraded_ok=True))) as test_client:
+        yield test_client
+
+
+def request(**changes):
+    body = copy.deepcopy(REQUEST)
+    body.update(changes)
+    return body
+
+
+def test_fleet_answer_passes_the_independent_evaluator(client):
+    r = client.post("/route", json=request())
+    assert r.status_code == 200, r.text
+    body = r.json()
+    fleet = FleetInstance.build(
+        (0, 0),
+        POINTS,
+        [
+            FleetUav("a", UavParams(flight_power_override_w=60.0, hover_power_override_w=80.0)),
+            FleetUav(
+                "b",
+                UavParams(flight_power_override_w=60.0, hover_power_override_w=80.0),
+                StartState.at(500.0, 0.0, 0.9),
+            ),
+        ],
+        charger=ChargerParams(max_charge_power_w=100.0),
+    )
+    ev = evaluate_fleet(fleet, [entry["route"] for entry in body["fleet"]])
+    assert body["makespan_s"] == pytest.approx(ev.makespan_s, rel=1e-9)
+    assert [e["uav"] for e in body["fleet"]] == ["a", "b"]
+    assert body["fleet"][1]["route"][0] == -1
+    for entry, figures in zip(body["fleet"], ev.uavs):
+        assert entry["finish_s"] == pytest.approx(figures.finish_s, rel=1e-9)
+        assert entry["wait_s"] == pytest.approx(figures.total_wait_s, abs=1e-9)
+        assert entry["finish_s"] == pytest.approx(entry["mission_time_s"] + entry["wait_s"], rel=1e-9)
+        assert len(entry["legs"]) == len(entry["route"]) - 1
+    assert max(e["end_s"] for e in body["timeline"]) == pytest.approx(body["makespan_s"], rel=1e-9)
+    assert body["decoding"]["wall_ms"] <= 300 + 100
+
+
+def test_single_uav_response_unchanged(client):
+    body = request(uav=POWERS)
+    for name in ("uavs", "pads"):
+        body.pop(name)
+    r = client.post("/route", json=body)
+    assert r.status_code == 200
+    assert "route" in r.json() and "fleet" not in r.json()
+
+
+@pytest.mark.parametrize(
+    ("changes", "field", "points"),
+    [
+        ({"uavs": [{"id": "a"}, {"id": "b"}, {"id": "a"}]}, "uavs[2].id", []),
+        ({"pads": 0}, "pads", []),
+        ({"uav": {}}, "uav", []),
+        ({"points": [{"x": 1000.0, "y": 0.0}, {"x": 1e5, "y": 0.0}]}, "points", [2]),
+        (
+            {"uavs": [{"id": "a"}, {"id": "b", "start": {"x": 3e4, "y": 0.0, "soc": 0.3}}]},
+            "uavs[1].start",
+            [],
+        ),
+        ({"uavs": [{"id": "a", "speed_mps": -1.0}]}, "uavs[0].speed_mps", []),
+        ({"uavs": []}, "uavs", []),
+        ({"chargers": [{"id": "s", "pads": 2}]}, "chargers", []),
+    ],
+)
+def test_bad_fleets_are_422_naming_the_field(client, changes, field, points):
+    r = client.post("/route", json=request(**changes))
+    assert r.status_code == 422, r.text
+    assert r.json()["field"] == field
+    assert r.json()["point_indices"] == points
+
+
+def test_random_fleet_over_the_api_is_feasible(client):
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(-5000, 5000, (60, 2))
+    body = request(
+        points=[{"x": float(x), "y": float(y)} for x, y in pts],
+        uavs=[{"id": f"u{i}", "battery_wh": 30.0 + 5 * i} for i in range(3)],
+        charger={"max_charge_power_w": 87.6},
+        pads=2,
+        objective="total_time",
+    )
+    r = client.post("/route", json=body)
+    assert r.status_code == 200, r.text
+    visited = sorted(p for e in r.json()["fleet"] for p in e["route"] if p > 0)
+    assert visited == list(range(1, 61))
+    assert r.json()["objective"] == "total_time"
