@@ -163,3 +163,10 @@ def test_total_time_objective():
     ev = evaluate_fleet(fleet, plan_fleet(fleet, planner, options, Budget.start(300)).routes)
     naive = evaluate_fleet(fleet, round_robin_plan(fleet, planner, options, Budget.start(300)).routes)
     assert ev.total_time_s <= naive.total_time_s * (1 + 1e-9)
+
+
+def test_a_charger_that_cannot_recharge_one_uav_names_it():
+    heavy = UavParams(flight_power_override_w=60.0, hover_power_override_w=2e6)
+    with pytest.raises(FleetError) as err:
+        FleetInstance.build((0, 0), EXAMPLE_POINTS, [FleetUav("a", EXAMPLE_UAV), FleetUav("h", heavy)])
+    assert err.value.field == "charger" and err.value.uav_indices == [1]

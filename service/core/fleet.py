@@ -119,7 +119,7 @@ class FleetInstance:
                 self.energy(i).hover_charge_rate_w  # noqa: B018 - raises when the charger cannot recharge it
             except ParameterError as err:
                 raise FleetError(
-                    f"uavs[{i}].{err.field.split('.')[-1]}", err.message, uav_indices=[i]
+                    err.field, f"uavs[{i}] ({self.uavs[i].id!r}): {err.message}", uav_indices=[i]
                 ) from None
             self._validate_start(i)
         none = np.flatnonzero(~self.reach().any(axis=0)[1:]) + 1
