@@ -16,13 +16,18 @@ RUN python3 -m venv /opt/uav-route \
     && /opt/uav-route/bin/pip install --no-compile ".[serve]" \
     && /opt/uav-route/bin/python -c "import service.api.app" \
     && ! /opt/uav-route/bin/python -c "import torch" 2>/dev/null
+# Only the model files serving reads (the manifest, the ONNX pair, what the manifest lists); the
+# export's training leftovers stay out (service/api/model_files.py; .dockerignore keeps most out
+# of the build context already).
+COPY checkpoints ./checkpoints
+RUN /opt/uav-route/bin/python -m service.api.model_files checkpoints /opt/uav-route-model
 
 FROM ${BASE_IMAGE}
 RUN groupadd --system --gid 10001 uavroute \
     && useradd --system --uid 10001 --gid 10001 --no-create-home --home-dir /nonexistent \
         --shell /usr/sbin/nologin uavroute
 COPY --from=build /opt/uav-route /opt/uav-route
-COPY checkpoints /opt/uav-route-model
+COPY --from=build /opt/uav-route-model /opt/uav-route-model
 ENV PATH=/opt/uav-route/bin:$PATH \
     PYTHONUNBUFFERED=1 \
     PYTHONDONTWRITEBYTECODE=1 \
