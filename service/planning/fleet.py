@@ -10,7 +10,8 @@
    trip last (that recharge is free).
 3. Local search to the deadline: move a trip to another UAV, swap two trips, split a trip in two
    for an idle UAV, and fly a trip straight from a UAV's start; first improvement, critical UAV
-   (the one finishing last) first. The objective is the fleet's (makespan, flight time) or
+   (the one finishing last) first; then kicks (random trip moves) and search again, keeping the
+   best (iterated local search, seeded by `options.seed`). The objective is the fleet's (makespan, flight time) or
    (total time, makespan).
 
 `round_robin_plan` is the naive baseline: one route, its trips dealt out in turn.
@@ -33,6 +34,8 @@ from service.planning.result import Stage
 from service.timing import Budget
 
 TRIP_SHARE = 0.5  # of the budget for the single-UAV planner's trips; the rest schedules and searches
+SEARCH_RESERVE_S = 0.002  # kept after the search for building the routes and their final check
+UNBOUNDED_SEARCH_S = 10.0  # the search's time without a deadline
 
 
 @dataclass
@@ -271,6 +274,32 @@ class _Scheduler:
                     break
         return s
 
+    def iterated_search(self, s: _State, deadline: float, rng: np.random.Generator) -> _State:
+        """`search`, then kicks (one or two trips, mostly the critical UAV's, to random UAVs that can
+        fly them) each followed by `search`, to the deadline; the best state found."""
+        best_s = self.search(s, deadline)
+        best_c, _ = self.cost(best_s)
+        n_uavs = self.fleet.n_uavs
+        while time.perf_counter() < deadline and n_uavs > 1:
+            t = best_s.copy()
+            _, finish = self.cost(t)
+            critical = max(range(n_uavs), key=lambda u: finish[u])
+            for _ in range(int(rng.integers(1, 3))):
+                src = critical if rng.random() < 0.7 else int(rng.integers(n_uavs))
+                if not t.assign[src]:
+                    continue
+                pos = int(rng.integers(len(t.assign[src])))
+                k = t.assign[src][pos]
+                targets = [u for u in range(n_uavs) if u != src and self.can(u, t.trips[k])]
+                if targets:
+                    t.assign[src].pop(pos)
+                    t.assign[targets[int(rng.integers(len(targets)))]].append(k)
+            t = self.search(t, deadline)
+            c, _ = self.cost(t)
+            if c < best_c:
+                best_s, best_c = t, c
+        return best_s
+
     def _try(self, s: _State, best, deadline):
         if time.perf_counter() >= deadline:
             raise TimeoutError
@@ -390,17 +419,20 @@ def plan_fleet(
     cost, name, state = min(scored, key=lambda x: x[0])
     stages = [Stage("trips", trips_ms, float(cost[0])), _stage(name, t0, cost)]
     strategy = f"trips+{name}"
+    t_eval = time.perf_counter()
+    naive = _dealt_routes(scheduler, oriented)
+    naive_cost = evaluate_fleet(fleet, naive).cost
+    t_eval = time.perf_counter() - t_eval
     if search and not budget.expired():
         t0 = time.perf_counter()
-        deadline = budget.deadline if not budget.unbounded else time.perf_counter() + 10.0
-        state = scheduler.search(state, deadline)
+        deadline = budget.deadline if not budget.unbounded else time.perf_counter() + UNBOUNDED_SEARCH_S
+        deadline -= 1.5 * t_eval + SEARCH_RESERVE_S  # the final check below
+        state = scheduler.iterated_search(state, deadline, np.random.default_rng(options.seed))
         cost = scheduler.cost(state)[0]
         stages.append(_stage("search", t0, cost))
         strategy += "+search"
     routes = scheduler.routes(state)
     evaluation = evaluate_fleet(fleet, routes)  # raises on any broken rule: never expected
-    naive = _dealt_routes(scheduler, oriented)
-    naive_cost = evaluate_fleet(fleet, naive).cost
     if naive_cost < evaluation.cost:  # the trips dealt in turn, each UAV in the order dealt
         routes, cost, strategy = naive, naive_cost, "trips+round-robin"
     return FleetPlan(
