@@ -16,7 +16,10 @@ Suites set the defaults; every flag overrides its part:
   p50/p99 by the client's own clock against the budget (benchmarks/wall.py);
 - `policy`: the learned policy on its own (greedy, multistart over the 8 symmetries) against
   PyVRP with 10 s and Clarke-Wright, on uniform instances with the base at the centre, paper
-  preset, n = 20 to 200.
+  preset, n = 20 to 200;
+- `online`: simulated missions whose points arrive and are cancelled in flight, re-planned from
+  the UAV's state with `auto` at 100 ms, against the naive policy and a clairvoyant PyVRP bound
+  (benchmarks/online.py: --missions, --n-range, --known-fraction, --cancel-fraction, ...).
 
 Writes raw.csv (one row per method and instance; `wall`: per request), summary.csv, results.md and
 one gap-against-latency PNG per size (not `wall`) into --out (default: a new folder
@@ -107,6 +110,17 @@ SUITES = {
         "requests": 200,
         "warmup": 16,
     },
+    "online": {  # benchmarks/online.py reads its own flags; these keys only satisfy resolve()
+        "sizes": [50, 200],
+        "sets": ["uniform-centre"],
+        "presets": ["paper"],
+        "methods": ["auto"],
+        "budgets": [100],
+        "long_budget_ms": 0,
+        "instances": 20,
+        "instances_above_100": 20,
+        "long_instances": 0,
+    },
 }
 VERSIONED = (
     "numpy",
@@ -164,6 +178,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", default=None, help="output directory (default: a new bench-results/<suite>-<UTC time>/)"
     )
     parser.add_argument("--no-plots", action="store_true")
+    from benchmarks.online import add_online_arguments
+
+    add_online_arguments(parser)
 
 
 def resolve(args: argparse.Namespace) -> dict:
@@ -238,6 +255,11 @@ def run(args: argparse.Namespace) -> int:
 
         command = f"uav-route bench {' '.join(shlex.quote(a) for a in command_line(args))}".rstrip()
         return run_wall(args, config, command)
+    if config["suite"] == "online":
+        from benchmarks.online import run_online
+
+        command = f"uav-route bench {' '.join(shlex.quote(a) for a in command_line(args))}".rstrip()
+        return run_online(args, config["out"], command, machine_description(), versions())
     try:
         methods = build_methods(
             config["methods"], config["budgets"], config["long_budget_ms"], config["long_instances"]

@@ -476,6 +476,21 @@ def build(results: Path, notes: Path | None) -> str:
     if wall.is_file():
         header, tables = strip_wall(wall.read_text(encoding="utf-8"))
         parts += ["## Budgets in the caller's wall time", "", WALL_INTRO, "", header, "", tables, ""]
+    online = results / "online" / "results.md"
+    if online.is_file():
+        header, tables = strip_title(online.read_text(encoding="utf-8"))
+        intro = (
+            "Does re-planning in flight pay? `uav-route bench --suite online --out benchmarks/results/online` "
+            "(benchmarks/online.py) flies simulated missions whose points arrive (a seeded Poisson stream) "
+            "and are cancelled while the UAV flies; at every event the UAV re-plans from its interpolated "
+            "state (position, soc; `start` and `committed`) with `auto`, against the naive policy (finish "
+            "the plan, then plan the new points) and a clairvoyant lower bound (PyVRP with every point "
+            "known at t = 0). Mission times in minutes; gaps to the bound."
+        )
+        parts += ["## Online re-planning", "", intro, "", header, "", tables, ""]
+        pngs = sorted((results / "online").glob("replans_mission*.png"))
+        parts += [f"![re-plans of one mission, {p.stem}](benchmarks/results/online/{p.name})" for p in pngs]
+        parts.append("")
     load = results / "load" / "load.md"
     if load.is_file():
         text = load.read_text(encoding="utf-8").replace("# Service load", "## Service load", 1)
