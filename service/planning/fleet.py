@@ -33,7 +33,7 @@ from service.planning.planner import Planner
 from service.planning.result import Stage
 from service.timing import Budget
 
-TRIP_SHARE = 0.5  # of the budget for the single-UAV planner's trips; the rest schedules and searches
+TRIP_SHARE = 0.7  # of the budget for the single-UAV planner's trips; the rest schedules and searches
 SEARCH_RESERVE_S = 0.002  # kept after the search for building the routes and their final check
 UNBOUNDED_SEARCH_S = 10.0  # the search's time without a deadline
 
@@ -170,6 +170,7 @@ class _Scheduler:
         self.fleet = fleet
         self.t = _Timings(fleet)
         self.has_start = [u.start is not None for u in fleet.uavs]
+        self.task_hover_s = 0.0 if fleet.hover_s is None else float(fleet.hover_s.sum())
         self.evaluations = 0
 
     def can(self, u: int, trip, from_start=False) -> bool:
@@ -207,7 +208,17 @@ class _Scheduler:
         makespan = max(finish) if finish else 0.0
         if self.fleet.objective == "total_time":
             return (sum(finish), makespan), finish
-        return (makespan, flight), finish
+        return (makespan, flight - self.task_hover_s), finish
+
+    def key(self, s: _State) -> tuple[float, ...]:
+        """What the search minimises: the objective, with the makespan's ties also broken by how
+        many UAVs finish at the makespan (so that a plateau of several critical UAVs is left one
+        UAV at a time), then the flight time."""
+        cost, finish = self.cost(s)
+        if self.fleet.objective == "total_time":
+            return cost
+        critical = sum(1 for f in finish if f >= cost[0] * (1.0 - 1e-9))
+        return (cost[0], float(critical), cost[1])
 
     def routes(self, s: _State) -> list[list[int]]:
         out = []
@@ -260,7 +271,7 @@ class _Scheduler:
     # ----------------------------------------------------------------------- local search
 
     def search(self, s: _State, deadline: float) -> _State:
-        best, _ = self.cost(s)
+        best = self.key(s)
         improved = True
         while improved and time.perf_counter() < deadline:
             improved = False
@@ -278,7 +289,7 @@ class _Scheduler:
         """`search`, then kicks (one or two trips, mostly the critical UAV's, to random UAVs that can
         fly them) each followed by `search`, to the deadline; the best state found."""
         best_s = self.search(s, deadline)
-        best_c, _ = self.cost(best_s)
+        best_c = self.key(best_s)
         n_uavs = self.fleet.n_uavs
         while time.perf_counter() < deadline and n_uavs > 1:
             t = best_s.copy()
@@ -295,17 +306,16 @@ class _Scheduler:
                     t.assign[src].pop(pos)
                     t.assign[targets[int(rng.integers(len(targets)))]].append(k)
             t = self.search(t, deadline)
-            c, _ = self.cost(t)
-            if c < best_c:
+            c = self.key(t)
+            if _better(c, best_c):
                 best_s, best_c = t, c
         return best_s
 
     def _try(self, s: _State, best, deadline):
         if time.perf_counter() >= deadline:
             raise TimeoutError
-        c, _ = self.cost(s)
-        eps0, eps1 = 1e-9 * max(1.0, best[0]), 1e-9 * max(1.0, best[1])
-        return c if c[0] < best[0] - eps0 or (c[0] <= best[0] and c[1] < best[1] - eps1) else None
+        c = self.key(s)
+        return c if _better(c, best) else None
 
     def _moves(self, s, best, order, deadline):
         try:
@@ -397,6 +407,17 @@ class _Scheduler:
         except TimeoutError:
             return None
         return None
+
+
+def _better(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+    """a < b lexicographically, each element with a relative slack of 1e-9 (summation order)."""
+    for x, y in zip(a, b):
+        eps = 1e-9 * max(1.0, abs(y))
+        if x < y - eps:
+            return True
+        if x > y + eps:
+            return False
+    return False
 
 
 def _stage(name: str, t0: float, cost) -> Stage:
