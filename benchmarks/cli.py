@@ -21,6 +21,9 @@ Suites set the defaults; every flag overrides its part:
   the UAV's state with `auto` at 100 ms, against the naive policy and a clairvoyant PyVRP bound
   (benchmarks/online.py: --missions, --n-range, --known-fraction, --cancel-fraction, ...).
 
+- `fleet`: fleets at one base (2-8 UAVs, 1 or 3 pads, n = 50-500), the fleet planner against
+  round-robin at 200 ms and 1 s (benchmarks/fleet.py).
+
 Writes raw.csv (one row per method and instance; `wall`: per request), summary.csv, results.md and
 one gap-against-latency PNG per size (not `wall`) into --out (default: a new folder
 bench-results/<suite>-<UTC time>/, which git ignores; the committed results behind
@@ -121,6 +124,17 @@ SUITES = {
         "instances_above_100": 20,
         "long_instances": 0,
     },
+}
+SUITES["fleet"] = {  # benchmarks/fleet.py: fleets at one base, auto against round-robin
+    "sizes": [50, 200, 500],
+    "sets": ["uniform-centre", "clustered"],
+    "presets": ["limited", "paper"],
+    "methods": ["auto", "round-robin"],
+    "budgets": [200, 1000],
+    "long_budget_ms": 0,
+    "instances": 1,
+    "instances_above_100": 1,
+    "long_instances": 0,
 }
 VERSIONED = (
     "numpy",
@@ -250,6 +264,12 @@ def run(args: argparse.Namespace) -> int:
     from benchmarks.report import write_outputs
 
     config = resolve(args)
+    if config["suite"] == "fleet":
+        from benchmarks.fleet import run_fleet
+
+        sizes, sets, budgets, presets = (config[k] for k in ("sizes", "sets", "budgets", "presets"))
+        run_fleet(config["out"], sizes=sizes, sets=sets, budgets=budgets, presets=tuple(presets))
+        return 0
     if config["suite"] == "wall":
         from benchmarks.wall import run_wall
 
