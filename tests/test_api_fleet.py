@@ -117,3 +117,12 @@ def test_random_fleet_over_the_api_is_feasible(client):
     visited = sorted(p for e in r.json()["fleet"] for p in e["route"] if p > 0)
     assert visited == list(range(1, 61))
     assert r.json()["objective"] == "total_time"
+
+
+def test_a_fleet_of_one_with_a_start(client):
+    body = request(uavs=[{"id": "solo", **POWERS, "start": {"x": 2000.0, "y": 500.0, "soc": 0.5}}])
+    r = client.post("/route", json=body)
+    assert r.status_code == 200, r.text
+    (entry,) = r.json()["fleet"]
+    assert entry["route"][0] == -1 and entry["wait_s"] == 0.0
+    assert r.json()["makespan_s"] == pytest.approx(entry["mission_time_s"], rel=1e-12)
