@@ -48,6 +48,8 @@ import argparse
 import csv
 import datetime
 import math
+import os
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -720,13 +722,50 @@ def results_table(
                 else ""
             )
         )
+    floor = [max(r["bound_s"], r["release_bound_s"]) for r in rows]
+    to_floor = {
+        name: float(np.mean([100.0 * (r[f"{name}_s"] / f - 1.0) for r, f in zip(rows, floor)]))
+        for name in ("replan", "replan_trip", "naive")
+    }
     out.append(
         f"- Naive: {mean('naive_gap_pct'):.1f} % above the bound, {mean('naive_plans'):.1f} planner calls per mission. "
         f"The release-time bound (the latest arrival + hover + flight home of a served point) is "
         f"{mean('release_bound_s') / 60:.1f} min on average against the clairvoyant bound's {mean('bound_s') / 60:.1f}: "
         "the arrivals, not the routing, set the floor; both are lower bounds, neither an online plan."
     )
+    out.append(
+        f"- Against the larger of the two bounds per mission (mean {np.mean(floor) / 60:.1f} min): re-plan "
+        f"{to_floor['replan']:.1f} %, trip kept {to_floor['replan_trip']:.1f} %, naive {to_floor['naive']:.1f} % above it."
+    )
     return "\n".join(out) + "\n"
+
+
+def rerender(out: Path) -> str:
+    """Re-render results.md's table and summary from raw.csv and replans.csv (the header kept):
+    for a change of the table's layout without flying the missions again."""
+    with (out / "raw.csv").open(encoding="utf-8") as handle:
+        rows = [
+            {k: float(v) if k != "seed" else int(v) for k, v in r.items()} for r in csv.DictReader(handle)
+        ]
+    counts = ("_plans", "_fallbacks", "_over_budget", "_served", "_late_cancels")
+    for r in rows:
+        for k in r:
+            if k in ("n_total", "known", "arrivals", "cancels") or k.endswith(counts):
+                r[k] = int(r[k])
+    latencies: dict[str, list[float]] = {p: [] for p in POLICIES if p != "naive"}
+    cpu: dict[str, list[float]] = {p: [] for p in latencies}
+    with (out / "replans.csv").open(encoding="utf-8") as handle:
+        for r in csv.DictReader(handle):
+            if r["policy"] in latencies and r["event"] != "start" and r["wall_ms"]:
+                latencies[r["policy"]].append(float(r["wall_ms"]))
+                cpu[r["policy"]].append(float(r["cpu_ms"]) if r.get("cpu_ms") else math.nan)
+    text = (out / "results.md").read_text(encoding="utf-8")
+    title = "**Mission time: re-planning, naive, the clairvoyant bound**"
+    header = text[: text.index(title)]
+    budget_ms = float(re.search(r"`auto` at ([0-9.]+) ms", header).group(1))
+    text = header + title + "\n\n" + results_table(rows, latencies, budget_ms, cpu)
+    (out / "results.md").write_text(text, encoding="utf-8")
+    return text
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
@@ -806,7 +845,8 @@ def run_online(
             "# Benchmark `online`",
             "",
             f"- command: `{command}`",
-            f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}, run time {elapsed:.0f} s",
+            f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}, run time {elapsed:.0f} s, "
+            f"load average at the end {os.getloadavg()[0]:.1f} (1 min)",
             f"- machine: {machine}; inference threads {getattr(args, 'threads', 1)}",
             f"- versions: {versions}",
             f"- policy: {info.name} version {info.version} (sha256 {str(info.sha256)[:12]})",
