@@ -127,37 +127,51 @@ def run_fleet(
 def summary_markdown(rows: list[dict], planner_name: str) -> str:
     pairs: dict[tuple, dict] = {}
     for row in rows:
-        key = (row["preset"], row["set"], row["n"], row["uavs"], row["pads"], row["budget_ms"])
+        key = (
+            row["preset"],
+            row["set"],
+            int(row["n"]),
+            int(row["uavs"]),
+            int(row["pads"]),
+            int(row["budget_ms"]),
+        )
         pairs.setdefault(key, {})[row["method"]] = row
+
+    def ratio(m) -> float:
+        return float(m["auto"]["makespan_s"]) / float(m["round-robin"]["makespan_s"])
+
     lines = [
         "# Fleet benchmark (one base, pads; PROBLEM.md section 7)",
         "",
-        f"Trips from: {planner_name}. Makespan in s; `ratio` = auto / round-robin (lower is better); "
-        "`wall` = auto's wall time in ms.",
+        f"- trips from: {planner_name}; one seeded instance per (preset, set, n, UAVs, pads)",
+        "- makespan in s; `ratio` = auto / round-robin makespan (lower is better, mean of ratios); "
+        "wall = auto's wall time around `plan_fleet`, ms",
         "",
-        "| preset | set | n | UAVs | pads | budget ms | auto | round-robin | ratio | auto wall |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for key, m in sorted(pairs.items()):
-        a, r = m["auto"], m["round-robin"]
-        lines.append(
-            f"| {' | '.join(str(k) for k in key)} | {a['makespan_s']:.0f} | {r['makespan_s']:.0f} | "
-            f"{a['makespan_s'] / r['makespan_s']:.3f} | {a['wall_ms']:.0f} |"
-        )
-    lines += [
-        "",
-        "| preset | budget ms | cells | mean ratio | worst ratio | max auto wall ms |",
-        "|---|---|---|---|---|---|",
+        "| preset | budget ms | cells | mean ratio | best ratio | worst ratio | auto better in | max auto wall ms |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for preset in sorted({k[0] for k in pairs}):
         for budget in sorted({k[5] for k in pairs}):
             cells = [m for k, m in pairs.items() if k[0] == preset and k[5] == budget]
-            ratios = [m["auto"]["makespan_s"] / m["round-robin"]["makespan_s"] for m in cells]
-            walls = [m["auto"]["wall_ms"] for m in cells]
+            ratios = [ratio(m) for m in cells]
+            walls = [float(m["auto"]["wall_ms"]) for m in cells]
+            better = sum(r < 1.0 - 1e-9 for r in ratios)
             lines.append(
-                f"| {preset} | {budget} | {len(cells)} | {statistics.mean(ratios):.3f} | {max(ratios):.3f} | "
-                f"{max(walls):.0f} |"
+                f"| {preset} | {budget} | {len(cells)} | {statistics.mean(ratios):.3f} | {min(ratios):.3f} | "
+                f"{max(ratios):.3f} | {better}/{len(cells)} | {max(walls):.0f} |"
             )
+    lines += [
+        "",
+        "**Per cell**",
+        "",
+        "| preset | set | n | UAVs | pads | budget ms | auto | round-robin | ratio | auto wall ms |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for key, m in sorted(pairs.items()):
+        lines.append(
+            f"| {' | '.join(str(k) for k in key)} | {float(m['auto']['makespan_s']):.0f} | "
+            f"{float(m['round-robin']['makespan_s']):.0f} | {ratio(m):.3f} | {float(m['auto']['wall_ms']):.0f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -171,7 +185,17 @@ def main(argv=None) -> int:
     parser.add_argument("--presets", default="limited,paper")
     parser.add_argument("--sets", default=",".join(SETS))
     parser.add_argument("--model-dir", default="checkpoints")
+    parser.add_argument("--planner-name", default="uav-route-attention")
+    parser.add_argument(
+        "--summarise", action="store_true", help="only rewrite results.md from --out's raw.csv"
+    )
     args = parser.parse_args(argv)
+    if args.summarise:
+        out = Path(args.out)
+        with (out / "raw.csv").open() as fh:
+            rows = list(csv.DictReader(fh))
+        (out / "results.md").write_text(summary_markdown(rows, args.planner_name))
+        return 0
     ints = lambda text: [int(x) for x in text.split(",") if x]  # noqa: E731
     run_fleet(
         Path(args.out),
