@@ -349,6 +349,18 @@ def strip_wall(text: str) -> tuple[str, str]:
     return "\n".join(lines[:split]).strip(), "\n".join(lines[split:]).strip()
 
 
+FLEET_INTRO = (
+    "Several UAVs share the base's pads. `uav-route bench --suite fleet --out benchmarks/results/fleet` "
+    "(benchmarks/fleet.py): seeded fleets of 2, 4 or 8 UAVs (every other one with a 35 Wh battery), 1 or "
+    "3 pads, n = 50, 200, 500 of the benchmark sets; `auto` is `service.planning.fleet.plan_fleet` "
+    "(trips from the learned planner, LPT scheduling with the pads simulated, iterated local search "
+    "between UAVs), `round-robin` plans one route with the same planner and budget and deals its trips "
+    "out in turn. Every answer re-checked by `service.core.fleet.evaluate_fleet`. No PyVRP or OR-Tools "
+    "fleet model yet: PyVRP's `max_distance` bounds a route, not each trip between reloads, and neither "
+    "models pads shared over time."
+)
+
+
 def build(results: Path, notes: Path | None) -> str:
     parts = [
         "# Benchmarks",
@@ -491,6 +503,10 @@ def build(results: Path, notes: Path | None) -> str:
         pngs = sorted((results / "online").glob("replans_mission*.png"))
         parts += [f"![re-plans of one mission, {p.stem}](benchmarks/results/online/{p.name})" for p in pngs]
         parts.append("")
+    fleet = results / "fleet" / "results.md"
+    if fleet.is_file():
+        header, tables = strip_title(fleet.read_text(encoding="utf-8"))
+        parts += ["## Fleets at one base (PROBLEM.md section 7)", "", FLEET_INTRO, "", header, "", tables, ""]
     load = results / "load" / "load.md"
     if load.is_file():
         text = load.read_text(encoding="utf-8").replace("# Service load", "## Service load", 1)
