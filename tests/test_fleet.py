@@ -170,3 +170,23 @@ def test_a_charger_that_cannot_recharge_one_uav_names_it():
     with pytest.raises(FleetError) as err:
         FleetInstance.build((0, 0), EXAMPLE_POINTS, [FleetUav("a", EXAMPLE_UAV), FleetUav("h", heavy)])
     assert err.value.field == "charger" and err.value.uav_indices == [1]
+
+
+@pytest.fixture(scope="module")
+def learned():
+    from pathlib import Path
+
+    from service.planning.learned import LearnedPlanner
+
+    planner = LearnedPlanner.load(Path(__file__).resolve().parents[1] / "checkpoints" / "policy", threads=1)
+    planner.warm_up()
+    return planner
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_learned_trips_make_feasible_fleets_within_the_budget(learned, seed):
+    fleet = random_fleet(seed, start=seed == 12)
+    plan = plan_fleet(fleet, learned, PlanOptions(), Budget.start(200))
+    ev = evaluate_fleet(fleet, plan.routes)
+    assert ev.cost == pytest.approx(plan.cost, rel=1e-9)
+    assert plan.compute_ms < 200 + 100
