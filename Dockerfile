@@ -21,6 +21,12 @@ RUN python3 -m venv /opt/uav-route \
 # of the build context already).
 COPY checkpoints ./checkpoints
 RUN /opt/uav-route/bin/python -m service.api.model_files checkpoints /opt/uav-route-model
+# Bytecode for the modules a server start imports, written by one real start-up (the model loaded
+# and warmed up); the rest of the install stays uncompiled. Measured: import service.api.app 3.8 s
+# from source against 1.5 s with bytecode on a busy 2-vCPU machine; the serving user cannot write it.
+RUN cd / && PYTHONDONTWRITEBYTECODE= /opt/uav-route/bin/python -c "import uvicorn, uvicorn.main, \
+service.api.app, service.formats; from service.api.planning import load_planner; \
+from service.api.settings import Settings; load_planner(Settings(model_dir='/opt/uav-route-model'))"
 
 FROM ${BASE_IMAGE}
 RUN groupadd --system --gid 10001 uavroute \
