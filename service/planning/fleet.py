@@ -19,21 +19,26 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from service.core.fleet import FleetInstance, evaluate_fleet, simulate_pads
-from service.core.instance import FEASIBILITY_RTOL, Instance
+from service.core.fleet import FleetInstance, FleetUav, evaluate_fleet, simulate_pads
+from service.core.instance import FEASIBILITY_RTOL, Instance, InstanceError
 from service.core.start import START_NODE
 from service.core.trips import route_to_trips
+from service.planning.classical import ClassicalPlanner
 from service.planning.options import PlanOptions
 from service.planning.planner import Planner
 from service.planning.result import Stage
-from service.timing import Budget
+from service.timing import TIMING, Budget
 
-TRIP_SHARE = 0.7  # of the budget for the single-UAV planner's trips; the rest schedules and searches
+CAP_FACTORS = (0.5, 0.7)  # trip ranges of the extra Clarke-Wright trip sets (fleets of 2 and more)
+CAP_MIN_LEFT_S = 0.02  # the budget left over two expected runs to try one (the search's share)
+CAP_SAFETY = 4.0  # the timing model's Clarke-Wright estimate times this (measured 3-4x under load)
+TRIP_SHARE = (0.7, 0.5)  # of the budget for the planner's trips (2 UAVs, more); the rest schedules, searches
 SEARCH_RESERVE_S = 0.002  # kept after the search for building the routes and their final check
 UNBOUNDED_SEARCH_S = 10.0  # the search's time without a deadline
 
@@ -424,18 +429,62 @@ def _stage(name: str, t0: float, cost) -> Stage:
     return Stage(name, (time.perf_counter() - t0) * 1000.0, float(cost[0]))
 
 
+def capped_fleet(fleet: FleetInstance, factor: float) -> FleetInstance:
+    """The fleet with every UAV's trip range cut to `factor` of its own (soc_min raised), never below
+    what its farthest servable point needs: shorter trips, more of them, to balance many UAVs."""
+    reach = fleet.reach()
+    depot = np.hypot(*(fleet.coords_m - fleet.coords_m[0]).T)
+    uavs = []
+    for i, u in enumerate(fleet.uavs):
+        need = 2.0 * depot + fleet.hover_m(i)
+        served = reach[i].copy()
+        served[0] = False
+        range_m = fleet.energy(i).max_trip_distance_m
+        floor = float(need[served].max()) / range_m if served.any() else 0.0
+        f = min(1.0, max(factor, floor * (1.0 + 1e-6)))
+        soc_min = 1.0 - f * (1.0 - u.uav.soc_min)
+        uavs.append(FleetUav(u.id, dataclasses.replace(u.uav, soc_min=soc_min), u.start))
+    return dataclasses.replace(fleet, uavs=tuple(uavs))
+
+
+def _capped_candidates(
+    fleet: FleetInstance, scheduler: _Scheduler, budget: Budget
+) -> list[tuple[str, _State]]:
+    """LPT schedules of Clarke-Wright trips planned with shorter ranges (`CAP_FACTORS`), while the
+    budget leaves time for the search (each costs about one Clarke-Wright run)."""
+    if fleet.n_uavs < 2:
+        return []
+    out = []
+    classical, options = ClassicalPlanner(reason=None), PlanOptions(refine=False)
+    c0, c1 = TIMING.cost_model_defaults.clarke_wright_ms
+    expected_s = CAP_SAFETY * (c0 + c1 * fleet.n_points) / 1000.0  # a busy machine's Clarke-Wright
+    for factor in CAP_FACTORS:
+        t0 = time.perf_counter()
+        if not budget.unbounded and budget.left_s() < 2.0 * expected_s + CAP_MIN_LEFT_S:
+            break
+        try:
+            trips = plan_trips(capped_fleet(fleet, factor), classical, options, Budget.unlimited())
+        except InstanceError:  # a cap the planner's instance checks refuse: skip it
+            continue
+        oriented = [tuple(scheduler.t.orient(t)) for t in trips]
+        out.append((f"lpt-cap{factor:g}", scheduler.lpt(oriented)))
+        expected_s = max(expected_s, time.perf_counter() - t0)
+    return out
+
+
 def plan_fleet(
     fleet: FleetInstance, planner: Planner, options: PlanOptions, budget: Budget, search: bool = True
 ) -> FleetPlan:
     """Routes for every UAV within `budget`; every answer passes `evaluate_fleet`."""
     started = time.perf_counter()
     t0 = started
-    trips = plan_trips(fleet, planner, options, budget.split(TRIP_SHARE))
+    trips = plan_trips(fleet, planner, options, budget.split(TRIP_SHARE[0 if fleet.n_uavs <= 2 else 1]))
     scheduler = _Scheduler(fleet)
     oriented = [tuple(scheduler.t.orient(t)) for t in trips]
     trips_ms = (time.perf_counter() - t0) * 1000.0
     t0 = time.perf_counter()
     candidates = [("lpt", scheduler.lpt(oriented)), ("round-robin", scheduler.round_robin(oriented))]
+    candidates += _capped_candidates(fleet, scheduler, budget)
     scored = [(scheduler.cost(s)[0], name, s) for name, s in candidates]
     cost, name, state = min(scored, key=lambda x: x[0])
     stages = [Stage("trips", trips_ms, float(cost[0])), _stage(name, t0, cost)]
