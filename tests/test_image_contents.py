@@ -106,3 +106,10 @@ def test_the_container_check_needs_an_answer_from_the_model():
     assert 'd["fallback"] is False and body["model"]["name"] == "uav-route-attention"' in text
     assert "cold start:" in text and "IMAGE_MB" in text
     assert shutil.which("bash")
+
+
+def test_the_build_compiles_what_a_server_start_imports():
+    """The serving user cannot write bytecode: without it every start compiles from source."""
+    build_stage = (REPO / "Dockerfile").read_text().split("\nFROM ")[1]
+    run = next(line for line in build_stage.split("\nRUN ") if "PYTHONDONTWRITEBYTECODE= " in line)
+    assert "service.api.app" in run and "load_planner(" in run and "model_dir='/opt/uav-route-model'" in run
