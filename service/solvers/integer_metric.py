@@ -2,6 +2,11 @@
 
 Leg lengths are rounded up and the range down, so any trip an integer solver accepts
 is within the range in real metres.
+
+Task hovers (PROBLEM.md section 6) are in the legs: leg i-j is d'(i, j) = d(i, j) +
+(hover_m[i] + hover_m[j]) / 2 (`Instance.hover_m`, 0 at the base), so a trip's length is
+its flight plus its task hovers as distance, the quantity the range R bounds, and a
+solver's distance objective is the total distance plus a constant. Symmetric, like d.
 """
 
 from __future__ import annotations
@@ -16,14 +21,28 @@ UNIT_M = 1e-3  # one millimetre
 
 
 def leg_matrix(instance: Instance, unit_m: float = UNIT_M) -> np.ndarray:
-    """(n+1, n+1) int64 leg lengths in `unit_m`, each rounded up."""
-    x, y = instance.coords_m[:, 0], instance.coords_m[:, 1]
+    """(n+1, n+1) int64 leg lengths d' in `unit_m` (task hovers included), each rounded up;
+    0 on the diagonal."""
+    return leg_matrix_of(
+        instance.coords_m, instance.hover_m if instance.hover_s is not None else None, unit_m
+    )
+
+
+def leg_matrix_of(
+    coords_m: np.ndarray, hover_m: np.ndarray | None = None, unit_m: float = UNIT_M
+) -> np.ndarray:
+    """`leg_matrix` of arbitrary nodes `coords_m` (m, 2) with their hovers as distance (None: none)."""
+    x, y = coords_m[:, 0], coords_m[:, 1]
     d = np.subtract.outer(x, x)
     d *= d
     dy = np.subtract.outer(y, y)
     dy *= dy
     d += dy
     np.sqrt(d, out=d)
+    if hover_m is not None:
+        half = 0.5 * np.asarray(hover_m, dtype=np.float64)
+        d += np.add.outer(half, half)
+        np.fill_diagonal(d, 0.0)
     d /= unit_m
     np.ceil(d, out=d)
     return d.astype(np.int64)
@@ -31,4 +50,9 @@ def leg_matrix(instance: Instance, unit_m: float = UNIT_M) -> np.ndarray:
 
 def range_units(instance: Instance, unit_m: float = UNIT_M) -> int:
     """The safe trip range R in `unit_m`, rounded down."""
-    return math.floor(instance.max_trip_distance_m / unit_m)
+    return distance_units(instance.max_trip_distance_m, unit_m)
+
+
+def distance_units(distance_m: float, unit_m: float = UNIT_M) -> int:
+    """A range in `unit_m`, rounded down (0 at least)."""
+    return max(0, math.floor(distance_m / unit_m))

@@ -9,7 +9,17 @@ point u on a work queue and each of its k nearest points v it evaluates
   arc (u, v),
 
 applies the best improving move, and re-queues the points whose arcs changed. Lengths
-come from per-trip prefix sums, so a move costs O(1) to evaluate and O(trip) to apply.
+come from partial lengths along each trip, so a move costs O(1) to evaluate and O(trip)
+to apply.
+
+Task hovers (PROBLEM.md section 6) enter through the distance d'(i, j) = d(i, j) +
+(hover_m[i] + hover_m[j]) / 2 (hover_m[0] = 0): a trip's d'-length is its flight plus its
+task hovers as distance, so the range rule is "d'-length <= R", reversing a part of a
+trip keeps its length, and the total d'-length is the total distance plus a constant.
+Arcs are kept in real metres and only a trip's length and its partial lengths carry the
+hovers (a move that takes a point into another trip adds its hover there), so without
+hovers every figure is the same float as before. The recharge after a trip spends
+P(V)/V times its d'-length (flight and hovers) and harvests on its real final leg.
 The range is strict: a trip that grows must stay within R minus 1 micrometre (well
 above any rounding drift), and each applied move is re-measured and undone if a trip
 ends up longer than R. The objective is distance; when hover time matters (a charger
@@ -79,8 +89,8 @@ def total_distance_m(instance: Instance, trips) -> float:
 
 class _Search:
     """The search's state (the trips, each point's trip and place in it, the arcs into and
-    out of each point, per-trip prefix sums and lengths) and how a move is applied; which
-    moves improve is `search_moves.improving_moves`."""
+    out of each point, each point's partial lengths along its trip, trip lengths) and how a
+    move is applied; which moves improve is `search_moves.improving_moves`."""
 
     def __init__(self, instance: Instance, trips, k: int, mission_time_check: bool, seed: int):
         coords = instance.coords_m
@@ -97,10 +107,12 @@ class _Search:
         self.position = [0] * (n + 1)  # and its place in that trip
         self.arc_in_m = [0.0] * (n + 1)  # the length of the arc into each point, and out of it
         self.arc_out_m = [0.0] * (n + 1)
-        self.prefix_m: list[list[float]] = []  # per trip: depot .. the i-th point
-        self.trip_m: list[float] = []
+        # each point's task hover as distance (zeros without hovers); trip lengths include it
+        self.hovers = instance.hover_s is not None
+        self.hover_m = instance.hover_m.tolist()
+        self.to_m = [0.0] * (n + 1)  # along each point's trip: depot .. the point, its hover included
+        self.trip_m: list[float] = []  # flight plus task hovers as distance
         for t in range(len(self.trips)):
-            self.prefix_m.append([])
             self.trip_m.append(0.0)
             self._refresh(t)
         nearest = point_neighbours(instance, k) + 1
@@ -119,17 +131,20 @@ class _Search:
 
     # --- state -----------------------------------------------------------------
     def _refresh(self, t: int) -> None:
-        """Recompute trip t's prefix sums and length and its points' places and arcs."""
+        """Recompute trip t's length and its points' places, arcs and partial lengths.
+
+        A trip's length is its d'-length, d'(i, j) = d(i, j) + (hover_m[i] + hover_m[j]) / 2:
+        its flight plus its task hovers as distance, the quantity the range bounds. Arcs are
+        real distances; `to_m[p]` (depot .. p) counts p's hover."""
         trip = self.trips[t]
-        x, y, trip_of, position = self.x, self.y, self.trip_of, self.position
-        arc_in_m, arc_out_m = self.arc_in_m, self.arc_out_m
-        prefix_m = []
+        x, y, trip_of, position, hover_m = self.x, self.y, self.trip_of, self.position, self.hover_m
+        arc_in_m, arc_out_m, to_m, hovers = self.arc_in_m, self.arc_out_m, self.to_m, self.hovers
         total = 0.0
         prev = 0
         for i, p in enumerate(trip):
             leg = math.hypot(x[p] - x[prev], y[p] - y[prev])
-            total += leg
-            prefix_m.append(total)
+            total += leg + hover_m[p] if hovers else leg
+            to_m[p] = total
             trip_of[p] = t
             position[p] = i
             arc_in_m[p] = leg
@@ -137,7 +152,6 @@ class _Search:
             prev = p
         arc_out_m[prev] = self.depot_m[prev]
         arc_out_m[0] = 0.0
-        self.prefix_m[t] = prefix_m
         self.trip_m[t] = total + self.depot_m[prev] if trip else 0.0
 
     def _recharge_s(self, trip_m: float, trip) -> float:
@@ -293,7 +307,6 @@ class _Search:
         for t, trip in new.items():
             if t == len(trips):
                 trips.append(trip)
-                self.prefix_m.append([])
                 self.trip_m.append(0.0)
                 if self.check_mission_time:
                     self.trip_recharge_s.append(0.0)

@@ -1,7 +1,8 @@
 """OR-Tools routing on our instance: a fleet of vehicles, a distance dimension capped at R each.
 
-Integer millimetres with legs rounded up and R down (`integer_metric`), the matrix
-registered natively (`RegisterTransitMatrix`, no Python callback per arc),
+Integer millimetres with legs rounded up and R down (`integer_metric`; task hovers are in
+the legs, d'(i, j) = d(i, j) + (hover_m[i] + hover_m[j]) / 2, so the dimension bounds a
+trip's flight plus its hovers as distance), the matrix registered natively (`RegisterTransitMatrix`, no Python callback per arc),
 PATH_CHEAPEST_ARC then GUIDED_LOCAL_SEARCH until the time limit. The time limit is
 measured from the call, so building the model counts inside it.
 """

@@ -4,7 +4,9 @@ The problem data are built straight from numpy matrices (`ProblemData`, no `Mode
 edges) and the granular neighbourhood from our grid k-NN, so setting up n = 1000
 takes ~30 ms instead of ~250 ms. Distances are integer millimetres,
 legs rounded up and R down (`integer_metric`), and every returned route is checked
-again in real metres. The deadline is absolute and includes building the data, so
+again in real metres. Task hovers (PROBLEM.md section 6) are in the legs (`integer_metric`:
+d'(i, j) = d(i, j) + (hover_m[i] + hover_m[j]) / 2), so `max_distance` bounds a trip's
+flight plus its hovers as distance and PyVRP's distance is ours plus a constant. The deadline is absolute and includes building the data, so
 a caller's budget is respected; only PyVRP's own construction (random solution plus
 one exhaustive local search, used when no initial routes are given) cannot be cut short.
 """
@@ -119,15 +121,17 @@ class _Deadline:
 
 
 class _BestTrace(IteratedLocalSearchCallbacks):
-    """(seconds since start, distance in m) each time the best feasible solution improves."""
+    """(seconds since start, distance in m) each time the best feasible solution improves;
+    `hover_m` (the task hovers as distance, in PyVRP's legs) is taken off."""
 
-    def __init__(self, start: float):
+    def __init__(self, start: float, hover_m: float = 0.0):
         self.start = start
+        self.hover_m = hover_m
         self.trace: list[tuple[float, float]] = []
 
     def on_best(self, best: Solution) -> None:
         if best.is_feasible():
-            self.trace.append((time.perf_counter() - self.start, best.distance() * 1e-3))
+            self.trace.append((time.perf_counter() - self.start, best.distance() * 1e-3 - self.hover_m))
 
 
 class _DeadlineAwareSearch:
@@ -234,7 +238,7 @@ def run_pyvrp(
         initial = ls(Solution.make_random(data, rng), pm.max_cost_evaluator(), exhaustive=True)
     search = _DeadlineAwareSearch(ls, deadline, instance.n_points)
     stop = _Deadline(deadline, stop_at_first_feasible, patience_s, search if look_ahead else None)
-    callbacks = _BestTrace(start)
+    callbacks = _BestTrace(start, float(instance.hover_m.sum()))
     ils_params = IteratedLocalSearchParams(callbacks=callbacks)
     result = IteratedLocalSearch(data, pm, search, initial, ils_params).run(stop, collect_stats=False)
     best = result.best

@@ -4,8 +4,16 @@
 every move that puts u next to v: u alone in a new trip, relocate u before or after v,
 swap u and v, 2-opt when v is in u's trip, and the four 2-opt* exchanges that create
 the arc (u, v) when it is not. It reads the search's state (trips, each point's trip
-and place, the arcs into and out of each point, per-trip prefix sums) and costs O(1) a
-move. A move that lengthens a trip is kept only within `search.grow_limit_m`.
+and place, the arcs into and out of each point, its partial lengths along its trip) and
+costs O(1) a move. A move that lengthens a trip is kept only within `search.grow_limit_m`.
+
+Trip lengths are d'-lengths (flight plus task hovers as distance, see
+`service.solvers.local_search`), arcs real metres: a change in total length is the same
+in both (every point's hover stays in the plan), and only a trip that gains or loses a
+point gains or loses its hover (`search.hover_m`): a relocation or swap adds the hovers
+it moves, a 2-opt* those its partial lengths miscount (`_two_opt_star_hover_shift_m`).
+These corrections are made only for moves that improve, and without hovers
+(`search.hovers` false) not at all, so that path computes the same floats as before.
 
 A move is the tuple (change in m, rank, kind, u, v, lengths): `rank` is v's place in
 u's neighbour list (-1 for a new trip), so that moves of equal change are tried in the
@@ -57,7 +65,11 @@ def improving_moves(search, u: int) -> list:
     moves = []
     change_m = removal_m + 2.0 * search.depot_m[u]
     if change_m < -MIN_GAIN_M and len(visits) > 1:
-        lengths = ((trip_u, search.trip_m[trip_u] + removal_m), (-1, 2.0 * search.depot_m[u]))
+        hover_u = search.hover_m[u]
+        lengths = (
+            (trip_u, search.trip_m[trip_u] + removal_m - hover_u),
+            (-1, 2.0 * search.depot_m[u] + hover_u),
+        )
         moves.append((change_m, -1, MoveKind.NEW_TRIP, u, 0, lengths))
     here = (u, trip_u, at_u, prev_u, next_u, removal_m)
     _moves_to_other_trips(search, here, moves)
@@ -71,8 +83,9 @@ def _moves_to_other_trips(search, here: tuple, moves: list) -> None:
     loops (relocations and swaps, then 2-opt*) the search took about 8 % longer."""
     u, trip_u, at_u, prev_u, next_u, removal_m = here
     xs, ys, hypot = search.x, search.y, math.hypot
-    trip_of, position, trips = search.trip_of, search.position, search.trips
-    prefix_m, trip_m, arc_in_m, arc_out_m = search.prefix_m, search.trip_m, search.arc_in_m, search.arc_out_m
+    trip_of, position, trips, hover_m = search.trip_of, search.position, search.trips, search.hover_m
+    trip_m, arc_in_m, arc_out_m = search.trip_m, search.arc_in_m, search.arc_out_m
+    to_m, hovers = search.to_m, search.hovers
     grow_limit_m = search.grow_limit_m
     threshold = -MIN_GAIN_M
     head_u_tail_v, heads_joined, head_v_tail_u, tails_joined = _TWO_OPT_STAR
@@ -80,9 +93,13 @@ def _moves_to_other_trips(search, here: tuple, moves: list) -> None:
     x_prev_u, y_prev_u, x_next_u, y_next_u = xs[prev_u], ys[prev_u], xs[next_u], ys[next_u]
     arc_into_u, arc_out_of_u = arc_in_m[u], arc_out_m[u]
     trip_u_m = trip_m[trip_u]
-    without_u_m = trip_u_m + removal_m
-    to_u_m = prefix_m[trip_u][at_u]  # depot .. u along u's trip
-    from_u_m = trip_u_m - to_u_m  # u .. depot
+    hover_u = hover_m[u]
+    without_u_m = trip_u_m + removal_m - hover_u
+    grow_with_u_m = grow_limit_m - hover_u  # a trip u joins may grow this long before u's hover
+    # along u's trip: depot .. u, u .. depot, depot .. the point before u, the point after
+    # u .. depot; all but the last miscount u's hover (see `_two_opt_star_hover_shift_m`)
+    to_u_m = to_m[u]
+    from_u_m = trip_u_m - to_u_m
     to_prev_u_m = to_u_m - arc_into_u
     from_next_u_m = from_u_m - arc_out_of_u
     neighbours = search.neighbours[u]
@@ -103,13 +120,13 @@ def _moves_to_other_trips(search, here: tuple, moves: list) -> None:
         # relocate u after v (between v and next_v), before v (between prev_v and v)
         insert_m = d_u_v + d_u_next_v - arc_out_of_v
         change_m = removal_m + insert_m
-        if change_m < threshold and trip_v_m + insert_m <= grow_limit_m:
-            lengths = ((trip_u, without_u_m), (trip_v, trip_v_m + insert_m))
+        if change_m < threshold and trip_v_m + insert_m <= grow_with_u_m:
+            lengths = ((trip_u, without_u_m), (trip_v, trip_v_m + insert_m + hover_u))
             moves.append((change_m, neighbours.index(v), MoveKind.RELOCATE_AFTER, u, v, lengths))
         insert_m = d_prev_v_u + d_u_v - arc_into_v
         change_m = removal_m + insert_m
-        if change_m < threshold and trip_v_m + insert_m <= grow_limit_m:
-            lengths = ((trip_u, without_u_m), (trip_v, trip_v_m + insert_m))
+        if change_m < threshold and trip_v_m + insert_m <= grow_with_u_m:
+            lengths = ((trip_u, without_u_m), (trip_v, trip_v_m + insert_m + hover_u))
             moves.append((change_m, neighbours.index(v), MoveKind.RELOCATE_BEFORE, u, v, lengths))
         # swap u and v
         change_u_m = (
@@ -118,15 +135,19 @@ def _moves_to_other_trips(search, here: tuple, moves: list) -> None:
         )  # fmt: skip
         change_v_m = d_prev_v_u + d_u_next_v - arc_into_v - arc_out_of_v
         change_m = change_u_m + change_v_m
-        if (
-            change_m < threshold
-            and (change_u_m <= 0 or trip_u_m + change_u_m <= grow_limit_m)
-            and (change_v_m <= 0 or trip_v_m + change_v_m <= grow_limit_m)
-        ):
-            lengths = ((trip_u, trip_u_m + change_u_m), (trip_v, trip_v_m + change_v_m))
-            moves.append((change_m, neighbours.index(v), MoveKind.SWAP, u, v, lengths))
-        # 2-opt*: the new lengths of both trips from prefix / suffix sums
-        to_v_m = prefix_m[trip_v][at_v]
+        if change_m < threshold:
+            if hovers:  # u's trip gains v's hover, v's trip u's
+                trade_m = hover_m[v] - hover_u
+                change_u_m += trade_m
+                change_v_m -= trade_m
+            if (change_u_m <= 0 or trip_u_m + change_u_m <= grow_limit_m) and (
+                change_v_m <= 0 or trip_v_m + change_v_m <= grow_limit_m
+            ):
+                lengths = ((trip_u, trip_u_m + change_u_m), (trip_v, trip_v_m + change_v_m))
+                moves.append((change_m, neighbours.index(v), MoveKind.SWAP, u, v, lengths))
+        # 2-opt*: the new lengths of both trips from the partial lengths (u's and v's hovers
+        # miscounted: moved from one trip to the other once the move improves)
+        to_v_m = to_m[v]
         from_v_m = trip_v_m - to_v_m
         to_prev_v_m = to_v_m - arc_into_v
         from_next_v_m = from_v_m - arc_out_of_v
@@ -142,13 +163,34 @@ def _moves_to_other_trips(search, here: tuple, moves: list) -> None:
              from_u_m + d_u_v + from_v_m),
         ):  # fmt: skip
             change_m = new_u_m + new_v_m - both_m
-            if (
-                change_m < threshold
-                and (new_u_m <= trip_u_m or new_u_m <= grow_limit_m)
-                and (new_v_m <= trip_v_m or new_v_m <= grow_limit_m)
-            ):
-                lengths = ((trip_u, new_u_m), (trip_v, new_v_m))
-                moves.append((change_m, neighbours.index(v), kind, u, v, lengths))
+            if change_m < threshold:
+                if hovers:
+                    shift_m = _two_opt_star_hover_shift_m(kind, hover_u, hover_m[v])
+                    new_u_m += shift_m
+                    new_v_m -= shift_m
+                if (new_u_m <= trip_u_m or new_u_m <= grow_limit_m) and (
+                    new_v_m <= trip_v_m or new_v_m <= grow_limit_m
+                ):
+                    lengths = ((trip_u, new_u_m), (trip_v, new_v_m))
+                    moves.append((change_m, neighbours.index(v), kind, u, v, lengths))
+
+
+def _two_opt_star_hover_shift_m(kind: MoveKind, hover_u: float, hover_v: float) -> float:
+    """The task hover as distance that a 2-opt* of this kind moves into u's new trip (and out
+    of v's) beyond what the partial lengths of `_moves_to_other_trips` count.
+
+    Those are, along a trip with a point p, depot .. p (`to_m[p]`, p's hover included),
+    p .. depot (p's hover left out) and, from them, depot .. the point before p (p's hover
+    wrongly included) and the point after p .. depot (right). A move's change in total length
+    does not depend on this (every hover stays in one of the two trips), so the correction
+    is made only for moves that improve; without hovers it is 0.0 and changes no float."""
+    if kind is MoveKind.HEAD_U_TAIL_V:  # v's tail from v lacks v's; v's head to prev_v has it
+        return hover_v
+    if kind is MoveKind.HEAD_V_TAIL_U:  # the same with u and v exchanged
+        return hover_u
+    if kind is MoveKind.TAILS_JOINED:  # both heads to the points before have them, both tails lack them
+        return -hover_u - hover_v
+    return 0.0  # HEADS_JOINED: both heads and both tails count them right
 
 
 def _moves_within_trip(search, here: tuple, moves: list) -> None:
