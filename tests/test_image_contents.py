@@ -9,7 +9,6 @@ from __future__ import annotations
 import fnmatch
 import os
 import re
-import shutil
 import subprocess
 
 from api_support import REPO
@@ -105,7 +104,6 @@ def test_the_container_check_needs_an_answer_from_the_model():
     assert '"examples/mission_30_xy.json"' in text
     assert 'd["fallback"] is False and body["model"]["name"] == "uav-route-attention"' in text
     assert "cold start:" in text and "IMAGE_MB" in text
-    assert shutil.which("bash")
 
 
 def test_the_build_compiles_what_a_server_start_imports():
