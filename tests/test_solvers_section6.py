@@ -230,3 +230,126 @@ def test_ortools_splits_the_hand_made_trip():
     route = solve_ortools(hovering, time_limit_ms=100)
     assert len(route_to_trips(route)) == 2
     evaluate_route(hovering, route)
+
+
+# --- a start state natively in PyVRP ----------------------------------------------------------
+
+
+def _start_instance(n: int, seed: int, charger: ChargerParams, start) -> Instance:
+    """Random points and hovers; `start` a StartState, or (x, y, soc, k): committed to the k
+    points nearest (x, y), nearest first."""
+    from service.core.start import StartState
+
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-5000.0, 5000.0, (n, 2))
+    if not isinstance(start, StartState):
+        x, y, soc, k = start
+        nearest = np.argsort(np.hypot(points[:, 0] - x, points[:, 1] - y))[:k] + 1
+        start = StartState.at(x, y, soc, nearest.tolist())
+    return Instance.build(
+        [0.0, 0.0], points, charger=charger, hover_s=rng.uniform(0.0, 120.0, n), start=start
+    )
+
+
+def _attached_cw(instance: Instance) -> list[list[int]]:
+    from service.solvers.first_trip import attach_first_trip, base_problem
+
+    base = base_problem(instance)
+    return order_trips(
+        instance, attach_first_trip(instance, base.to_original(clarke_wright_trips(base.instance)))
+    )
+
+
+def test_pyvrp_from_the_worked_vector_goes_home_first():
+    from service.core.start import StartState
+    from service.solvers.pyvrp_adapter import pyvrp_trips_from_start
+
+    instance = Instance.build(
+        [0.0, 0.0], [[3000.0, 4000.0]], hover_s=[60.0], start=StartState.at(3000.0, 0.0, 0.5)
+    )
+    trips = pyvrp_trips_from_start(instance, time.perf_counter() + 0.1)
+    assert trips == [[], [1]]
+    route = instance_route(instance, trips)
+    assert route == [-1, 0, 1, 0]
+    assert evaluate_route(instance, route).mission_time_s == pytest.approx(1360.0, abs=0.05)
+
+
+START_STATES = {  # x, y, soc, how many of the nearest points are committed
+    "air-half": (3000.0, 0.0, 0.5, 0),
+    "air-committed": (-2000.0, 1500.0, 0.9, 2),
+    "base-low": (0.0, 0.0, 0.3, 0),
+}
+
+
+@pytest.mark.parametrize("state", START_STATES)
+@pytest.mark.parametrize("preset", CHARGERS)
+@pytest.mark.parametrize("n", SIZES)
+def test_pyvrp_from_a_start_is_feasible_and_never_worse_than_its_seed(n, preset, state):
+    from service.solvers.pyvrp_adapter import pyvrp_trips_from_start
+
+    instance = _start_instance(n, 400 + n, CHARGERS[preset], START_STATES[state])
+    committed = instance.start.committed
+    seed_trips = _attached_cw(instance)
+    trips = pyvrp_trips_from_start(instance, time.perf_counter() + 0.2)
+    assert trips is not None
+    assert trips[0][: len(committed)] == list(committed)
+    assert sorted(p for t in trips for p in t) == list(range(1, n + 1))
+    evaluation = evaluate_route(instance, instance_route(instance, trips))
+    assert evaluation.mission_time_s <= trips_mission_time_s(instance, seed_trips) * (1 + MISSION_RTOL)
+    assert evaluation.mission_time_s == pytest.approx(trips_mission_time_s(instance, trips), rel=1e-9)
+
+
+@pytest.mark.parametrize("first_used", [True, False])
+def test_pyvrp_start_objective_is_the_real_distance_less_the_way_home(first_used):
+    """PyVRP's cost of a solution is its flight from where the committed points end (hovers as
+    distance included) less the straight way home from there, whether the first vehicle flies
+    points or not (an empty first trip still flies home)."""
+    from service.solvers.pyvrp_adapter import _start_solution, start_problem
+
+    instance = _start_instance(30, 9, CHARGERS["paper"], (2500.0, -1000.0, 0.8, 1))
+    (c,) = instance.start.committed
+    trips = _attached_cw(instance)
+    if first_used:
+        assert len(trips[0]) > 1
+    else:  # the first trip's tail flown from the base instead
+        trips = [[c], *(t for t in [trips[0][1:], *trips[1:]] if t)]
+    problem = start_problem(instance)
+    solution = _start_solution(problem, trips)
+    assert solution.is_feasible()
+    assert len(solution.routes()) == len(trips) - (0 if first_used else 1)
+    pyvrp_m = (solution.distance() + sum(r.fixed_vehicle_cost() for r in solution.routes())) * 1e-3
+    free = [p for p in range(1, 31) if p != c]
+    real_m = (
+        trip_distances_m(instance, trips).sum()
+        - (instance.committed_path_m - instance.hover_m[c])  # the committed legs
+        + instance.hover_m[free].sum()
+        - instance.depot_distance_m[c]
+    )
+    assert pyvrp_m == pytest.approx(real_m, abs=1e-3 * 2 * (len(free) + 2))
+
+
+def test_pyvrp_from_a_start_by_a_cluster_flies_it_in_the_first_trip():
+    from service.core.start import StartState
+    from service.solvers.pyvrp_adapter import pyvrp_trips_from_start
+
+    rng = np.random.default_rng(5)
+    cluster = np.array([6000.0, 0.0]) + rng.normal(0.0, 150.0, (6, 2))
+    far = rng.uniform(-3000.0, 3000.0, (10, 2))
+    instance = Instance.build(
+        [0, 0], np.vstack([cluster, far]), hover_s=np.full(16, 30.0), start=StartState.at(6200.0, 0.0, 0.9)
+    )
+    trips = pyvrp_trips_from_start(instance, time.perf_counter() + 0.2)
+    assert set(range(1, 7)) <= set(trips[0])
+    evaluate_route(instance, instance_route(instance, trips))
+
+
+def test_pyvrp_from_a_start_with_every_point_committed():
+    from service.core.start import StartState
+    from service.solvers.pyvrp_adapter import pyvrp_trips_from_start
+
+    instance = Instance.build(
+        [0, 0], [[100.0, 0.0], [200.0, 0.0]], start=StartState.at(50.0, 0.0, 0.9, (2, 1))
+    )
+    assert pyvrp_trips_from_start(instance, time.perf_counter() + 0.1) == [[2, 1]]
+    with pytest.raises(ValueError, match="no start state"):
+        pyvrp_trips_from_start(Instance.build([0, 0], [[100.0, 0.0]]), time.perf_counter() + 0.1)
