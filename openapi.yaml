@@ -359,6 +359,14 @@ components:
           - type: 'null'
           default: null
           title: Coordinates
+        geojson:
+          anyOf:
+          - additionalProperties: true
+            type: object
+          - type: 'null'
+          default: null
+          description: 'with `include_geojson`: the fleet as a GeoJSON FeatureCollection'
+          title: Geojson
       required:
       - objective
       - makespan_s

@@ -126,3 +126,40 @@ def test_a_fleet_of_one_with_a_start(client):
     (entry,) = r.json()["fleet"]
     assert entry["route"][0] == -1 and entry["wait_s"] == 0.0
     assert r.json()["makespan_s"] == pytest.approx(entry["mission_time_s"], rel=1e-12)
+
+
+def test_fleet_geojson_one_line_per_trip(client):
+    r = client.post("/route?format=geojson", json=request(origin={"lat": 48.137, "lon": 11.575}))
+    assert r.status_code == 200, r.text
+    assert r.headers["content-type"].startswith("application/geo+json")
+    collection = r.json()
+    trips = [f for f in collection["features"] if f["properties"]["kind"] == "trip"]
+    assert {f["properties"]["uav"] for f in trips} == {"a", "b"}
+    tasks = [f for f in collection["features"] if f["properties"]["kind"] == "task"]
+    assert len(tasks) == len(POINTS) and all("uav" in f["properties"] for f in tasks)
+    starts = [f["properties"] for f in collection["features"] if f["properties"]["kind"] == "start"]
+    assert [s["uav"] for s in starts] == ["b"]
+    assert collection["fleet"]["makespan_s"] > 0
+
+
+def test_fleet_geojson_needs_origin_and_plan_is_refused(client):
+    r = client.post("/route?format=geojson", json=request())
+    assert r.status_code == 422 and r.json()["field"] == "origin"
+    r = client.post("/route?format=plan", json=request(origin={"lat": 48.137, "lon": 11.575}))
+    assert r.status_code == 422 and r.json()["field"] == "format"
+
+
+def test_fleet_lat_lon_request_with_include_geojson(client):
+    body = request(
+        base={"lat": 48.137, "lon": 11.575},
+        points=[{"lat": 48.137 + dy / 111000.0, "lon": 11.575 + dx / 74000.0} for dx, dy in POINTS],
+        uavs=[
+            {"id": "a", **POWERS},
+            {"id": "b", **POWERS, "start": {"lat": 48.14, "lon": 11.58, "soc": 0.9}},
+        ],
+        include_geojson=True,
+    )
+    r = client.post("/route", json=body)
+    assert r.status_code == 200, r.text
+    assert r.json()["geojson"]["type"] == "FeatureCollection"
+    assert len(r.json()["coordinates"]) == len(POINTS) + 1

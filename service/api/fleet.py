@@ -21,11 +21,12 @@ from service.api.schemas import LatLonPoint, LatLonStart, RouteRequest
 from service.api.settings import Settings
 from service.core.charging import ChargerParams
 from service.core.fleet import FleetError, FleetEvaluation, FleetInstance, FleetUav, evaluate_fleet
-from service.core.geo import wgs84_to_local_m
+from service.core.geo import local_m_to_wgs84, wgs84_to_local_m
 from service.core.instance import InstanceError
 from service.core.physics import ParameterError, RotorParams
 from service.core.start import StartState
 from service.core.uav import UavParams
+from service.formats.fleet import fleet_geojson
 from service.planning import GeoFrame
 from service.planning.fleet import FleetPlan, plan_fleet
 
@@ -89,8 +90,12 @@ def request_to_fleet(request: RouteRequest, max_points: int) -> tuple[FleetInsta
         objective=request.objective,
         max_points=max_points,
     )
+    origin = None if request.origin is None else (request.origin.lat, request.origin.lon)
     frame = GeoFrame(
-        point_ids=[p.id for p in request.points], lat_lon_deg=lat_lon, altitude_m=request.altitude_m
+        point_ids=[p.id for p in request.points],
+        lat_lon_deg=lat_lon,
+        origin_deg=origin,
+        altitude_m=request.altitude_m,
     )
     return fleet, frame
 
@@ -107,12 +112,20 @@ def fleet_error(err: InstanceError) -> ApiError:
 
 def route_fleet(request: RouteRequest, fmt: str, state: PlannerState, settings: Settings, started: float):
     """The fleet answer as JSON bytes and the strategy label; raises ApiError for bad input."""
-    if fmt != "json" or request.include_geojson:
+    if fmt in ("plan", "wpl"):
         raise ApiError(
             422,
-            "format: fleet answers are JSON only for now (no geojson, plan or wpl export yet)",
+            f"format: a fleet answer has no {fmt} export yet (json or geojson)",
             "format_input",
-            "format" if fmt != "json" else "include_geojson",
+            "format",
+        )
+    geographic_export = fmt == "geojson" or request.include_geojson
+    if geographic_export and not isinstance(request.base, LatLonPoint) and request.origin is None:
+        raise ApiError(
+            422,
+            "origin: a geojson export of an x/y request needs `origin`, the base station's WGS84 position",
+            "missing_origin",
+            "origin",
         )
     try:
         fleet, frame = request_to_fleet(request, settings.max_points)
@@ -155,7 +168,32 @@ def route_fleet(request: RouteRequest, fmt: str, state: PlannerState, settings: 
             "invalid_instance",
             "uavs",
         )
+    if geographic_export:
+        collection = fleet_geojson(body, *_lat_lon(fleet, frame, request))
+        if fmt == "geojson":
+            return json.dumps(collection, allow_nan=False).encode("utf-8"), plan.strategy
+        body["geojson"] = collection
     return json.dumps(body, allow_nan=False).encode("utf-8"), plan.strategy
+
+
+def _lat_lon(fleet: FleetInstance, frame: GeoFrame, request: RouteRequest):
+    """(n+1, 2) lat/lon of the base and points, and each started UAV's (lat, lon): a lat/lon
+    request's own, or an x/y request's placed around `origin` (x east, y north of the base)."""
+    starts: dict[str, tuple[float, float]] = {}
+    if frame.lat_lon_deg is not None:
+        for spec in request.uavs or []:
+            if spec.start is not None:
+                starts[spec.id] = (spec.start.lat, spec.start.lon)  # type: ignore[union-attr]
+        return frame.lat_lon_deg, starts
+    lat0, lon0 = frame.origin_deg  # type: ignore[misc]
+    rel = fleet.coords_m - fleet.coords_m[0]
+    nodes = local_m_to_wgs84(rel[:, 0], rel[:, 1], lat0, lon0)
+    for u in fleet.uavs:
+        if u.start is not None:
+            east, north = u.start.position_m - fleet.coords_m[0]
+            lat, lon = local_m_to_wgs84(np.array([east]), np.array([north]), lat0, lon0)[0]
+            starts[u.id] = (float(lat), float(lon))
+    return nodes, starts
 
 
 def _finite(value) -> bool:

@@ -65,3 +65,6 @@ class FleetResponse(BaseModel):
     model: ModelOut | None = None
     point_ids: list[str | None] | None = None
     coordinates: list[dict[str, float]] | None = None
+    geojson: dict[str, Any] | None = Field(
+        default=None, description="with `include_geojson`: the fleet as a GeoJSON FeatureCollection"
+    )

@@ -260,7 +260,8 @@ def _route(
         raise from_validation_error(err) from None
     if request.uavs is not None:  # a fleet (PROBLEM.md section 7): service.api.fleet answers it
         content, strategy = route_fleet(request, fmt, state, settings, started)
-        return RouteOutcome(content, "application/json", strategy_label(strategy))
+        media_type = FORMAT_MEDIA_TYPES.get(fmt, "application/json")
+        return RouteOutcome(content, media_type, strategy_label(strategy))
     try:
         parsed = request_to_instance(request, max_points=settings.max_points)
     except InstanceError as err:
