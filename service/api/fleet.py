@@ -31,6 +31,7 @@ from service.planning import GeoFrame
 from service.planning.fleet import FleetPlan, plan_fleet
 
 log = logging.getLogger("uav_route.fleet")
+FLEET_RESERVE_MS = (5.0, 0.03)  # kept from the planner beyond a route's response reserve: a + b n
 
 
 def request_to_fleet(request: RouteRequest, max_points: int) -> tuple[FleetInstance, GeoFrame]:
@@ -144,7 +145,9 @@ def route_fleet(request: RouteRequest, fmt: str, state: PlannerState, settings: 
             "budget_limit",
             "latency_budget_ms",
         )
-    budget = request_budget(budget_ms, started, fleet.n_points)
+    # the fleet's re-check and body cost more than one route's (measured: 10-15 ms at n = 200, 4 UAVs)
+    reserve_ms = FLEET_RESERVE_MS[0] + FLEET_RESERVE_MS[1] * fleet.n_points
+    budget = request_budget(budget_ms, started, fleet.n_points).less_ms(reserve_ms)
     options = plan_options(request)
     fallback_reason = None
     try:
