@@ -83,7 +83,13 @@ def render_output(fmt: str, payload: dict[str, Any], body: dict[str, Any]) -> st
     from service.api.schemas import RouteRequest
     from service.formats import render
 
-    parsed = request_to_instance(RouteRequest.model_validate(payload))
+    request = RouteRequest.model_validate(payload)
+    if request.uavs is not None:  # a fleet: geojson only (PROBLEM.md section 7)
+        from service.api.fleet import fleet_export
+
+        content = fleet_export(fmt, request, body)
+        return content if isinstance(content, str) else json.dumps(content, indent=2)
+    parsed = request_to_instance(request)
     content, _ = render(fmt, body, parsed.instance, parsed.frame)
     return content if isinstance(content, str) else json.dumps(content, indent=2)
 

@@ -163,3 +163,21 @@ def test_fleet_lat_lon_request_with_include_geojson(client):
     assert r.status_code == 200, r.text
     assert r.json()["geojson"]["type"] == "FeatureCollection"
     assert len(r.json()["coordinates"]) == len(POINTS) + 1
+
+
+def test_uav_route_solve_answers_a_fleet(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    path = tmp_path / "fleet.json"
+    path.write_text(json.dumps(request()))
+    done = subprocess.run(
+        [sys.executable, "-m", "service.cli", "solve", str(path), "--solver", "cw"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    body = json.loads(done.stdout)
+    assert [e["uav"] for e in body["fleet"]] == ["a", "b"] and body["makespan_s"] > 0

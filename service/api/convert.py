@@ -40,6 +40,10 @@ class ParsedRequest:
 
 def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POINTS) -> ParsedRequest:
     """Validate beyond the schema and build the Instance; raises InstanceError naming the field."""
+    if request.uavs is not None:  # never routed as one default UAV: service.api.fleet plans fleets
+        raise InstanceError(
+            "uavs", "a fleet request (`uavs`) is planned by service.api.fleet, not as one UAV"
+        )
     _check_points(request, max_points)
     geographic = isinstance(request.base, LatLonPoint)
     if request.start is not None and isinstance(request.start, LatLonStart) != geographic:

@@ -22,13 +22,14 @@ from service.api.settings import Settings
 from service.core.charging import ChargerParams
 from service.core.fleet import FleetError, FleetEvaluation, FleetInstance, FleetUav, evaluate_fleet
 from service.core.geo import local_m_to_wgs84, wgs84_to_local_m
-from service.core.instance import InstanceError
+from service.core.instance import DEFAULT_MAX_POINTS, InstanceError
 from service.core.physics import ParameterError, RotorParams
 from service.core.start import StartState
 from service.core.uav import UavParams
 from service.formats.fleet import fleet_geojson
 from service.planning import GeoFrame
 from service.planning.fleet import FleetPlan, plan_fleet
+from service.timing import Budget
 
 log = logging.getLogger("uav_route.fleet")
 FLEET_RESERVE_MS = (5.0, 0.03)  # kept from the planner beyond a route's response reserve: a + b n
@@ -275,3 +276,26 @@ def fleet_body(
     if frame.lat_lon_deg is not None:
         body["coordinates"] = [{"lat": float(a), "lon": float(b)} for a, b in frame.lat_lon_deg]
     return body
+
+
+def solve_fleet(request: RouteRequest, planner, budget_ms: float) -> dict[str, Any]:
+    """`uav-route solve` for a fleet request: planned in this process with `planner` (the learned
+    one, or classical), re-checked, as the API's fleet body."""
+    started_budget = Budget.start(budget_ms)
+    fleet, frame = request_to_fleet(request, DEFAULT_MAX_POINTS)
+    plan = plan_fleet(fleet, planner, plan_options(request), started_budget)
+    body = fleet_body(fleet, frame, evaluate_fleet(fleet, plan.routes), plan)
+    body["decoding"]["wall_ms"] = round(started_budget.elapsed_ms(), 3)
+    return body
+
+
+def fleet_export(fmt: str, request: RouteRequest, body: dict[str, Any]) -> dict[str, Any]:
+    """A fleet body in `fmt` for `uav-route solve --format`: geojson (plan and wpl: not yet)."""
+    if fmt != "geojson":
+        raise ValueError(f"a fleet answer has no {fmt} export yet (json or geojson)")
+    if not isinstance(request.base, LatLonPoint) and request.origin is None:
+        raise ValueError(
+            "origin: a geojson export of an x/y request needs `origin`, the base's WGS84 position"
+        )
+    fleet, frame = request_to_fleet(request, DEFAULT_MAX_POINTS)
+    return fleet_geojson(body, *_lat_lon(fleet, frame, request))

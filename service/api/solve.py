@@ -46,6 +46,13 @@ def solve_classical(payload: dict[str, Any], solver: str, time_limit_ms: float |
     from service.solvers import solve
 
     request = RouteRequest.model_validate(payload)
+    if request.uavs is not None:  # a fleet: Clarke-Wright trips (refined), scheduled on the UAVs
+        from service.api.fleet import solve_fleet
+        from service.planning import ClassicalPlanner
+
+        if solver != "cw":
+            raise ValueError(f"a fleet request (`uavs`) is solved with --solver model or cw, not {solver}")
+        return solve_fleet(request, ClassicalPlanner(reason=None), time_limit_ms or DEFAULT_BUDGET_MS)
     parsed = request_to_instance(request)
     budget_ms = time_limit_ms if time_limit_ms is not None else request.latency_budget_ms
     start = time.perf_counter()
@@ -81,11 +88,15 @@ def solve_with_model(
     overrides |= {"beam_width": beam_width, "refine": refine}
     merged = {**payload, **{k: v for k, v in overrides.items() if v is not None}}
     request = RouteRequest.model_validate(merged)
-    parsed = request_to_instance(request)
+    parsed = request_to_instance(request) if request.uavs is None else None
     planner = LearnedPlanner.load(model_dir if model_dir is not None else default_model_dir(), threads)
     if request.decoding == "auto":
         planner.warm_up()  # the cost model `auto` plans with is measured on this process
     budget_ms = request.latency_budget_ms if request.latency_budget_ms is not None else DEFAULT_BUDGET_MS
+    if parsed is None:  # a fleet (PROBLEM.md section 7)
+        from service.api.fleet import solve_fleet
+
+        return solve_fleet(request, planner, budget_ms)
     result = planner.plan(parsed.instance, parsed.options, Budget.start(budget_ms))
     if result.decoding.fallback and request.decoding != "auto":
         raise ModelNotServedError(request.decoding, result.decoding.fallback_reason)
