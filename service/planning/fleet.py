@@ -38,7 +38,7 @@ from service.timing import TIMING, Budget
 CAP_FACTORS = (0.5, 0.7)  # trip ranges of the extra Clarke-Wright trip sets (fleets of 2 and more)
 CAP_MIN_LEFT_S = 0.02  # the budget left over two expected runs to try one (the search's share)
 CAP_SAFETY = 4.0  # the timing model's Clarke-Wright estimate times this (measured 3-4x under load)
-TRIP_SHARE = (0.7, 0.5)  # of the budget for the planner's trips (2 UAVs, more); the rest schedules, searches
+TRIP_SHARE = (0.8, 0.6)  # of the budget for the planner's trips (2 UAVs, more); the rest schedules, searches
 SEARCH_RESERVE_S = 0.002  # kept after the search for building the routes and their final check
 UNBOUNDED_SEARCH_S = 10.0  # the search's time without a deadline
 
@@ -458,16 +458,22 @@ def _capped_candidates(
     classical, options = ClassicalPlanner(reason=None), PlanOptions(refine=False)
     c0, c1 = TIMING.cost_model_defaults.clarke_wright_ms
     expected_s = CAP_SAFETY * (c0 + c1 * fleet.n_points) / 1000.0  # a busy machine's Clarke-Wright
-    for factor in CAP_FACTORS:
+    variants = [(f"lpt-cap{factor:g}", capped_fleet(fleet, factor)) for factor in CAP_FACTORS]
+    strongest = max(range(fleet.n_uavs), key=lambda i: fleet.energy(i).max_trip_distance_m)
+    if len({_type_key(u.uav) for u in fleet.uavs}) > 1:  # mixed fleet: also the longest range's trips
+        alike = tuple(dataclasses.replace(u, uav=fleet.uavs[strongest].uav) for u in fleet.uavs)
+        variants.append(("lpt-longest", dataclasses.replace(fleet, uavs=alike)))
+    for name, variant in variants:
         t0 = time.perf_counter()
         if not budget.unbounded and budget.left_s() < 2.0 * expected_s + CAP_MIN_LEFT_S:
             break
         try:
-            trips = plan_trips(capped_fleet(fleet, factor), classical, options, Budget.unlimited())
+            trips = plan_trips(variant, classical, options, Budget.unlimited())
         except InstanceError:  # a cap the planner's instance checks refuse: skip it
             continue
         oriented = [tuple(scheduler.t.orient(t)) for t in trips]
-        out.append((f"lpt-cap{factor:g}", scheduler.lpt(oriented)))
+        if all(any(scheduler.can(u, t) for u in range(fleet.n_uavs)) for t in oriented):
+            out.append((name, scheduler.lpt(oriented)))
         expected_s = max(expected_s, time.perf_counter() - t0)
     return out
 
