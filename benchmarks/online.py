@@ -32,6 +32,9 @@ Policies:
   `auto` at the budget) with every point not yet visited.
 - `replan-trip`: the same, but the rest of the trip in flight is committed too (the UAV finishes
   the trip it is on; new points join later trips, which are re-planned at every event).
+- `replan-best`: as `replan`, but it adopts the service's plan only when that ends earlier than
+  its old plan repaired (a cancelled point dropped; an arrival inserted where it adds least,
+  or as a trip of its own at the end); the repair is checked and costed by the evaluator.
 - `naive`: it finishes its current plan; arrivals wait in a queue until it is home (or are planned
   at once when it idles at the base); a cancelled point is skipped (dropped from the route, the
   rest flown as it was, no planner call).
@@ -70,7 +73,13 @@ DEFAULTS = {
     "clairvoyant_ms": 10000.0,
 }
 EPS_S = 1e-9
-POLICIES = ("replan", "replan-trip", "naive")
+POLICIES = ("replan", "replan-trip", "replan-best", "naive")
+LABELS = {
+    "replan": "re-plan",
+    "replan-trip": "trip kept",
+    "replan-best": "best of new and old",
+    "naive": "naive",
+}
 
 
 # --- the scenario ---------------------------------------------------------------------------
@@ -360,6 +369,7 @@ class Replan:
     fallback: bool
     planned: bool  # a planner call
     plan: Plan
+    kept_old: bool = False  # `replan-best`: the old plan (repaired) ended earlier than the new one
 
 
 @dataclass
@@ -443,6 +453,18 @@ def simulate(scenario: Scenario, policy: str, plan_fn: PlanFn) -> Mission:
             return adopt(t, kind, point, state, None, None, None)
         problem = make_problem(state, points, commits)
         call = plan_fn(problem)
+        if policy == "replan-best" and kind in ("arrival", "cancel"):
+            commit = commits[0] if commits else 0
+            repaired = repair(state, commit, scenario, remove=point if kind == "cancel" else None,
+                              insert=point if kind == "arrival" else None)  # fmt: skip
+            new = Plan.from_route(problem.instance(), call.route, [0, *problem.global_ids], t)
+            if repaired is not None:
+                old_problem, old_route = repaired
+                old = Plan.from_route(old_problem.instance(), old_route, [0, *old_problem.global_ids], t)
+                if old.end_s < new.end_s - 1e-9:
+                    adopted = adopt(t, kind, point, state, old_problem, old_route, call)
+                    replans[-1].kept_old = True
+                    return adopted
         return adopt(t, kind, point, state, problem, call.route, call)
 
     def advance(plan: Plan, t: float) -> None:
@@ -509,11 +531,13 @@ def simulate(scenario: Scenario, policy: str, plan_fn: PlanFn) -> Mission:
     return Mission(policy, scenario, plan.end_s, replans, visited, cancelled, late, plans)
 
 
-def drop_point(
-    plan: Plan, state: UavState, commit: int, scenario: Scenario, adopt, t: float, point: int
-) -> Plan:
-    """The naive policy's answer to a cancellation: the old route from here without the point."""
-    rest = [n for n in state.remaining if n != point]
+def repair(
+    state: UavState, commit: int, scenario: Scenario, remove: int | None = None, insert: int | None = None
+) -> tuple[Problem, list[int]] | None:
+    """The old route from here (the UAV's state) without `remove` and with `insert` where it adds
+    least mission time (after the committed point; or as a trip of its own at the end): the
+    problem and its local route; None when no point is left."""
+    rest = [n for n in state.remaining if n != remove]
     nodes = ([commit] if commit else []) + rest
     if state.kind == "charge" or (state.kind == "fly" and state.target == 0):
         nodes = [0, *nodes]  # flying home or charging to full before its next trip: keep doing so
@@ -523,9 +547,9 @@ def drop_point(
             route.append(n)
     if route[-1] != 0:
         route.append(0)
-    ids = [n for n in route if n > 0]
+    ids = [n for n in route if n > 0] + ([insert] if insert else [])
     if not ids:
-        return adopt(t, "drop", point, state, None, None, None)
+        return None
     local = {g: i + 1 for i, g in enumerate(ids)}
     idx = np.array(ids) - 1
     hover = scenario.hover_s[idx].copy()
@@ -534,6 +558,28 @@ def drop_point(
     problem = Problem(scenario.base, scenario.coords[idx], hover, state.xy, state.soc,
                       (1,) if commit else (), ids)  # fmt: skip
     local_route = [-1 if n == -1 else 0 if n == 0 else local[n] for n in route]
+    if insert:
+        from service.core.evaluate import route_problems
+
+        instance = problem.instance()
+        q = local[insert]
+        base_route = local_route if len(local_route) > 2 else [-1, 0]
+        first = 2 if commit else 1
+        candidates = [base_route[:k] + [q] + base_route[k:] for k in range(first, len(base_route))]
+        candidates.append(base_route + [q, 0])
+        feasible = [c for c in candidates if not route_problems(instance, c)]
+        local_route = min(feasible, key=lambda c: evaluate(instance, c).mission_time_s)
+    return problem, local_route
+
+
+def drop_point(
+    plan: Plan, state: UavState, commit: int, scenario: Scenario, adopt, t: float, point: int
+) -> Plan:
+    """The naive policy's answer to a cancellation: the old route from here without the point."""
+    repaired = repair(state, commit, scenario, remove=point)
+    if repaired is None:
+        return adopt(t, "drop", point, state, None, None, None)
+    problem, local_route = repaired
     return adopt(t, "drop", point, state, problem, local_route, None)
 
 
@@ -665,6 +711,7 @@ def mission_row(missions: dict[str, Mission], bound_s: float, budget_ms: float) 
         if name != "naive":
             row[f"{key}_vs_naive_pct"] = round(100.0 * (m.mission_s / naive_s - 1.0), 2)
             row[f"{key}_fallbacks"] = sum(r.fallback for r in m.planner_calls)
+            row[f"{key}_kept_old"] = sum(r.kept_old for r in m.planner_calls)
             row[f"{key}_p50_ms"] = round(pct(lat, 50), 1)
             row[f"{key}_p99_ms"] = round(pct(lat, 99), 1)
             row[f"{key}_max_ms"] = round(max(lat), 1) if lat else math.nan
@@ -679,63 +726,70 @@ def results_table(
     cpu: dict[str, list[float]] | None = None,
 ) -> str:
     """The per-mission table and the mean (minutes; gaps to the clairvoyant bound)."""
+    online = [p for p in POLICIES if p != "naive" and f"{p.replace('-', '_')}_s" in rows[0]]
+    shown = [*online, "naive"]
+    key = {p: p.replace("-", "_") for p in shown}
     head = (
-        "| mission | n | known + arrivals, cancels | re-plan | re-plan, trip kept | naive | clairvoyant bound "
-        "| gap: re-plan | trip kept | naive | vs naive: re-plan | trip kept | re-plans | p50 / p99 ms: re-plan | trip kept |"
+        "| mission | n | known + arrivals, cancels | bound | "
+        + " | ".join(f"{LABELS[p]}: min (gap)" for p in shown)
+        + " | "
+        + " | ".join(f"{LABELS[p]} vs naive" for p in online)
+        + " | re-plans | "
+        + " | ".join(f"{LABELS[p]}: p50 / p99 ms" for p in online)
+        + " |"
     )
-    lines = [head, "|" + "---:|" * 15]
+    lines = [head, "|" + "---:|" * (5 + len(shown) + 2 * len(online))]
     for r in rows:
-        lines.append(
-            f"| {r['seed']} | {r['n_total']} | {r['known']} + {r['arrivals']}, {r['cancels']} | "
-            f"{r['replan_s'] / 60:.1f} | {r['replan_trip_s'] / 60:.1f} | {r['naive_s'] / 60:.1f} | {r['bound_s'] / 60:.1f} | "
-            f"{r['replan_gap_pct']:.1f} % | {r['replan_trip_gap_pct']:.1f} % | {r['naive_gap_pct']:.1f} % | "
-            f"{r['replan_vs_naive_pct']:+.1f} % | {r['replan_trip_vs_naive_pct']:+.1f} % | {r['replan_plans']} | "
-            f"{r['replan_p50_ms']:.0f} / {r['replan_p99_ms']:.0f} | {r['replan_trip_p50_ms']:.0f} / {r['replan_trip_p99_ms']:.0f} |"
-        )
+        cells = [f"{r['seed']}", f"{r['n_total']}", f"{r['known']} + {r['arrivals']}, {r['cancels']}"]
+        cells.append(f"{r['bound_s'] / 60:.1f}")
+        cells += [f"{r[key[p] + '_s'] / 60:.1f} ({r[key[p] + '_gap_pct']:.0f} %)" for p in shown]
+        cells += [f"{r[key[p] + '_vs_naive_pct']:+.1f} %" for p in online]
+        cells.append(f"{r['replan_plans']}")
+        cells += [f"{r[key[p] + '_p50_ms']:.0f} / {r[key[p] + '_p99_ms']:.0f}" for p in online]
+        lines.append("| " + " | ".join(cells) + " |")
     mean = lambda k: float(np.mean([r[k] for r in rows]))  # noqa: E731
-    rp, rt = latencies["replan"], latencies["replan-trip"]
-    lines.append(
-        f"| **mean** | {mean('n_total'):.0f} | | **{mean('replan_s') / 60:.1f}** | **{mean('replan_trip_s') / 60:.1f}** | "
-        f"**{mean('naive_s') / 60:.1f}** | **{mean('bound_s') / 60:.1f}** | **{mean('replan_gap_pct'):.1f} %** | "
-        f"**{mean('replan_trip_gap_pct'):.1f} %** | **{mean('naive_gap_pct'):.1f} %** | "
-        f"**{mean('replan_vs_naive_pct'):+.1f} %** | **{mean('replan_trip_vs_naive_pct'):+.1f} %** | {mean('replan_plans'):.0f} | "
-        f"**{pct(rp, 50):.0f} / {pct(rp, 99):.0f}** | **{pct(rt, 50):.0f} / {pct(rt, 99):.0f}** |"
-    )
+    cells = ["**mean**", f"{mean('n_total'):.0f}", "", f"**{mean('bound_s') / 60:.1f}**"]
+    cells += [f"**{mean(key[p] + '_s') / 60:.1f}** ({mean(key[p] + '_gap_pct'):.0f} %)" for p in shown]
+    cells += [f"**{mean(key[p] + '_vs_naive_pct'):+.1f} %**" for p in online]
+    cells.append(f"{mean('replan_plans'):.0f}")
+    cells += [f"**{pct(latencies[p], 50):.0f} / {pct(latencies[p], 99):.0f}**" for p in online]
+    lines.append("| " + " | ".join(cells) + " |")
     out = ["\n".join(lines), ""]
-    for name, label in (
-        ("replan", "Re-planning"),
-        ("replan_trip", "Re-planning with the trip in flight kept"),
-    ):
+    for p in online:
+        name = key[p]
         better = sum(r[f"{name}_s"] < r["naive_s"] for r in rows)
-        lat = latencies[name.replace("_", "-")]
+        lat = latencies[p]
         over = sum(x > budget_ms for x in lat)
+        kept = sum(r.get(f"{name}_kept_old", 0) for r in rows)
         out.append(
-            f"- {label}: shorter than naive on {better} of {len(rows)} missions, mean mission time "
+            f"- `{p}` ({LABELS[p]}): shorter than naive on {better} of {len(rows)} missions, mean mission time "
             f"{mean(f'{name}_vs_naive_pct'):+.1f} % against naive (mean of ratios), "
             f"{mean(f'{name}_gap_pct'):.1f} % above the clairvoyant bound; its {len(lat)} re-plans took "
             f"p50 {pct(lat, 50):.1f} ms, p99 {pct(lat, 99):.1f} ms, max {max(lat, default=math.nan):.1f} ms "
-            f"({over} over the {budget_ms:g} ms budget); {sum(r[f'{name}_fallbacks'] for r in rows)} classical fallbacks."
+            f"({over} over the {budget_ms:g} ms budget); {sum(r[f'{name}_fallbacks'] for r in rows)} classical fallbacks"
+            + (f"; the old plan (repaired) kept at {kept} of them" if p == "replan-best" else "")
+            + "."
             + (
-                f" CPU time of the process: p50 {pct(cpu[name.replace('_', '-')], 50):.1f} ms, "
-                f"p99 {pct(cpu[name.replace('_', '-')], 99):.1f} ms (wall time above it is waiting for a core)."
+                f" CPU time of the process: p50 {pct(cpu[p], 50):.1f} ms, "
+                f"p99 {pct(cpu[p], 99):.1f} ms (wall time above it is waiting for a core)."
                 if cpu
                 else ""
             )
         )
     floor = [max(r["bound_s"], r["release_bound_s"]) for r in rows]
     to_floor = {
-        name: float(np.mean([100.0 * (r[f"{name}_s"] / f - 1.0) for r, f in zip(rows, floor)]))
-        for name in ("replan", "replan_trip", "naive")
+        p: float(np.mean([100.0 * (r[f"{key[p]}_s"] / f - 1.0) for r, f in zip(rows, floor)])) for p in shown
     }
     out.append(
-        f"- Naive: {mean('naive_gap_pct'):.1f} % above the bound, {mean('naive_plans'):.1f} planner calls per mission. "
+        f"- `naive`: {mean('naive_gap_pct'):.1f} % above the bound, {mean('naive_plans'):.1f} planner calls per mission. "
         f"The release-time bound (the latest arrival + hover + flight home of a served point) is "
         f"{mean('release_bound_s') / 60:.1f} min on average against the clairvoyant bound's {mean('bound_s') / 60:.1f}: "
         "the arrivals, not the routing, set the floor; both are lower bounds, neither an online plan."
     )
     out.append(
-        f"- Against the larger of the two bounds per mission (mean {np.mean(floor) / 60:.1f} min): re-plan "
-        f"{to_floor['replan']:.1f} %, trip kept {to_floor['replan_trip']:.1f} %, naive {to_floor['naive']:.1f} % above it."
+        f"- Against the larger of the two bounds per mission (mean {np.mean(floor) / 60:.1f} min): "
+        + ", ".join(f"{LABELS[p]} {to_floor[p]:.1f} %" for p in shown)
+        + " above it."
     )
     return "\n".join(out) + "\n"
 
@@ -747,7 +801,7 @@ def rerender(out: Path) -> str:
         rows = [
             {k: float(v) if k != "seed" else int(v) for k, v in r.items()} for r in csv.DictReader(handle)
         ]
-    counts = ("_plans", "_fallbacks", "_over_budget", "_served", "_late_cancels")
+    counts = ("_plans", "_fallbacks", "_kept_old", "_over_budget", "_served", "_late_cancels")
     for r in rows:
         for k in r:
             if k in ("n_total", "known", "arrivals", "cancels") or k.endswith(counts):
@@ -794,6 +848,7 @@ def replan_rows(mission: Mission) -> list[dict]:
             "wall_ms": round(r.wall_ms, 2) if not math.isnan(r.wall_ms) else "",
             "cpu_ms": round(r.cpu_ms, 2) if not math.isnan(r.cpu_ms) else "",
             "fallback": int(r.fallback),
+            "kept_old": int(r.kept_old),
             "planned_end_s": round(r.plan.end_s, 1),
         }
         for r in mission.replans
@@ -832,9 +887,9 @@ def run_online(
                 cpu[policy] += [r.cpu_ms for r in m.planner_calls]
         missions.append(flown)
         log(
-            f"online: mission {seed} n={n}: replan {row['replan_s']:.0f} s, trip kept {row['replan_trip_s']:.0f} s, "
-            f"naive {row['naive_s']:.0f} s, bound {row['bound_s']:.0f} s; {row['replan_plans']} re-plans, "
-            f"p99 {row['replan_p99_ms']:.0f} / {row['replan_trip_p99_ms']:.0f} ms"
+            f"online: mission {seed} n={n}: "
+            + ", ".join(f"{p} {flown[p].mission_s:.0f} s" for p in POLICIES)
+            + f", bound {row['bound_s']:.0f} s; {row['replan_plans']} re-plans, p99 {row['replan_p99_ms']:.0f} ms"
         )
     elapsed = time.perf_counter() - started
     write_csv(out / "raw.csv", rows)
@@ -859,7 +914,9 @@ def run_online(
             f"- re-planning: the service's `auto` at {cfg['budget_ms']:g} ms (in process: Instance.build + "
             "LearnedPlanner.plan, timed around both) at every arrival and cancellation, from the UAV's "
             "interpolated state, the point it flies to (or hovers at) committed (`replan`), or that point and "
-            "the rest of the trip in flight committed (`replan-trip`: new points join later trips); naive: "
+            "the rest of the trip in flight committed (`replan-trip`: new points join later trips), or as "
+            "`replan` but keeping its old plan repaired (point dropped or inserted) when that ends earlier "
+            "(`replan-best`); naive: "
             "finish the plan, then plan the arrivals from the base (the same planner); cancelled points "
             "dropped from its route, no planner call",
             f"- clairvoyant bound: PyVRP {cfg['clairvoyant_ms'] / 1000:g} s on the never-cancelled points, all at "

@@ -18,8 +18,10 @@ and flies the answer's `route` (which starts at -1, the start) from there. Each 
 with the core evaluator before it is flown. At the end it prints the mission time, the re-plans
 and the client's wall time per request against the budget; `--naive` flies the naive policy
 instead (finish the plan, then plan the new points), `--keep-trip` commits the rest of the trip in
-flight too. Needs the standard library, numpy and this repository (the simulator and the evaluator); set
-`--api-key` when the server requires one (sent as `Authorization: Bearer <key>`).
+flight too, `--best` keeps the old plan (a cancelled point dropped, an arrival inserted where it
+adds least) when it ends earlier than the server's answer. Needs the standard library, numpy and
+this repository (the simulator and the evaluator); set `--api-key` when the server requires one
+(sent as `Authorization: Bearer <key>`).
 """
 
 from __future__ import annotations
@@ -103,10 +105,23 @@ def main(argv: list[str] | None = None) -> int:
     policy = parser.add_mutually_exclusive_group()
     policy.add_argument("--naive", action="store_true", help="finish the plan, then plan the new points")
     policy.add_argument("--keep-trip", action="store_true", help="commit the rest of the trip in flight too")
+    policy.add_argument(
+        "--best",
+        action="store_true",
+        help="keep the old plan (repaired) when it ends earlier than the answer",
+    )
     args = parser.parse_args(argv)
 
     scenario = make_scenario(args.seed, args.n, args.known_fraction, args.cancel_fraction, args.hover_max_s)
-    name = "naive" if args.naive else "replan-trip" if args.keep_trip else "replan"
+    name = (
+        "naive"
+        if args.naive
+        else "replan-trip"
+        if args.keep_trip
+        else "replan-best"
+        if args.best
+        else "replan"
+    )
     mission = simulate(scenario, name, http_plan_fn(args.url, args.budget_ms, args.api_key))
     for r in mission.replans:
         took = f"{r.wall_ms:7.1f} ms" if r.planned else "  no call "
