@@ -4,8 +4,9 @@
 
 Generated parts: how to reproduce, the machine and versions (from the run's own
 results.md header), the comparison with the paper's published tables, every table,
-the plots, and the headline table of mean gaps over both suites. `benchmarks/notes.md`
-(hand-written: what the headline means) is placed under that table when present. Notes about
+the plots, the headline table of mean gaps over both suites, and who leads at each
+budget and size. `benchmarks/notes.md` (hand-written: what the headline means) is placed
+under that table when present. Notes about
 earlier runs belong in `benchmarks/results/HISTORY.md`, which is not part of the output.
 Prose is wrapped at 100 characters; tables and code blocks stay whole.
 """
@@ -132,12 +133,15 @@ LABELS = {
     "alns": "ALNS",
 }
 TIE_PCT = 0.005
+LEVEL_SHOWN = 3
+OVERRUN = 1.5  # a leader slower than this many budgets on average: the best within it is named too
 
 
 def leaders_table(results: Path, preset: str = "paper") -> str:
     """For every budget and size of suites `tables` and `large`, which budgeted method leads:
     the lowest mean gap among those that solved every instance of the cell (within 0.005
-    points: level), with its mean wall time, then the next one. Empty when neither suite ran."""
+    points: level), with its mean wall time, then the next one; or, when the leader's mean wall
+    time is over 1.5 budgets, the best method within that. Empty when neither suite ran."""
     cells: dict[tuple[float, int], list[dict]] = defaultdict(list)
     for suite in ("tables", "large"):
         path = results / suite / "summary.csv"
@@ -151,7 +155,8 @@ def leaders_table(results: Path, preset: str = "paper") -> str:
     sizes = sorted({n for _, n in cells})
     lines = [
         f"**Who leads at each budget (preset `{preset}`)**: the budgeted method with the lowest mean "
-        "gap to the best known, its mean wall time in brackets; then the next one",
+        "gap to the best known, its mean wall time in brackets; then the next one, or the best "
+        "within 1.5x the budget when the leader took longer",
         "",
         "| budget | " + " | ".join(f"n = {n}" for n in sizes) + " |",
         "|---|" + "---|" * len(sizes),
@@ -166,20 +171,31 @@ def leaders_table(results: Path, preset: str = "paper") -> str:
                 continue
             best = float(members[0]["mean_gap_pct"])
             level = [r for r in members if float(r["mean_gap_pct"]) - best <= TIE_PCT]
+            level.sort(key=lambda r: float(r["mean_wall_ms"]))  # the fastest of the level first
             text = " = ".join(
                 f"{LABELS[r['family']]} {float(r['mean_gap_pct']):.2f} % ({wall_range_ms([float(r['mean_wall_ms'])])})"
-                for r in level
+                for r in level[:LEVEL_SHOWN]
             )
-            if len(members) > len(level):
+            if len(level) > LEVEL_SHOWN:
+                text += f" and {len(level) - LEVEL_SHOWN} more"
+            kept = [r for r in members if float(r["mean_wall_ms"]) <= OVERRUN * budget]
+            if kept and all(float(r["mean_wall_ms"]) > OVERRUN * budget for r in level):
+                first = kept[0]
+                text += (
+                    f"; within {OVERRUN:g}x the budget: {LABELS[first['family']]} "
+                    f"{float(first['mean_gap_pct']):.2f} % ({wall_range_ms([float(first['mean_wall_ms'])])})"
+                )
+            elif len(members) > len(level):
                 after = members[len(level)]
                 text += f"; then {LABELS[after['family']]} {float(after['mean_gap_pct']):.2f} %"
             row.append(text)
         lines.append(f"| {budget:g} ms{' ‡' if budget >= 10000 else ''} | " + " | ".join(row) + " |")
     lines += [
         "",
-        "Level (=): within 0.005 points. A method with an unsolved instance in the cell is left out "
-        "of it. ‡: on one instance per preset and size, the sets in turn. A wall time above the "
-        "budget is an overrun (the share of runs within the budget is in the wall-time tables).",
+        "Level (=): within 0.005 points, the fastest first. A method with an unsolved instance in "
+        "the cell is left out of it. ‡: on one instance per preset and size, the sets in turn. A "
+        "wall time above the budget is an overrun (the share of runs within the budget is in the "
+        "wall-time tables).",
     ]
     return "\n".join(lines) + "\n"
 
@@ -409,14 +425,15 @@ def build(results: Path, notes: Path | None) -> str:
         "sampling 1280, beam 1000, multistart (one rollout per first point over 8 symmetric "
         "transforms), all without refinement, and `auto` at a latency budget (the planner chooses "
         "the decoding and refines); Clarke-Wright; Clarke-Wright then our local search to a local "
-        "optimum (`cw+ls`); OR-Tools (PATH_CHEAPEST_ARC + guided local search) and PyVRP (iterated "
-        "local search) at time limits that include building their models. Wall time is measured "
-        "around the one call, on one core (1 inference thread; the classical solvers are "
+        "optimum (`cw+ls`); OR-Tools (PATH_CHEAPEST_ARC + guided local search), PyVRP (iterated "
+        "local search) and the peers of `benchmarks/peers` (HGS-CVRP through `hygese`, VROOM "
+        "through `pyvroom`, ALNS on the `alns` library; each trip one vehicle with range R) at "
+        "time limits that include building their models. Wall time is measured around the one "
+        "call, on one core (1 inference thread; the classical solvers and peers are "
         "single-threaded).",
-        "- Counts, chosen to fit the whole run in about 23 minutes on 2 cores: 3 instances per "
-        "(preset, size, set) at n <= 100 (12 per size and preset), 2 above (8), 3 in the large suite (6); "
-        "the 10 s OR-Tools and PyVRP runs on one instance per (preset, size), the sets in turn (marked ‡); "
-        "the policy suite 8 per size at n <= 100, 6 above. The paper used 100 instances per size.",
+        "- Counts: as each suite's header below says (instances per preset, size and set; the "
+        "10 s runs, marked ‡, on one instance per preset and size, the sets in turn). The paper "
+        "used 100 instances per size.",
         "- Gap: a method's mission time over the best found by any method on that instance, "
         "minus one, averaged over instances (mean of ratios). An unsolved instance (no feasible "
         "route in time) is excluded from the means and counted in [k/N].",

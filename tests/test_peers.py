@@ -86,3 +86,57 @@ def test_alns_keeps_its_time_limit_and_improves_on_its_start():
     wall_ms = 1000 * (time.perf_counter() - began)
     assert iterations > 0 and wall_ms < 150.0 + 100.0  # one iteration past the deadline at most
     assert sum(a.Context(instance).trip_length(t) for t in trips) <= start
+
+
+def _summary(path, rows):
+    import csv
+
+    fields = ["preset", "n", "set_name", "method", "family", "budget_ms", "instances", "solved"]
+    fields += ["mean_gap_pct", "mean_wall_ms"]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(fields)
+        writer.writerows(rows)
+
+
+def test_leaders_name_the_best_and_the_best_within_the_budget(tmp_path):
+    from benchmarks.writeup import leaders_table
+
+    _summary(
+        tmp_path / "tables" / "summary.csv",
+        [
+            ("paper", 100, "all", "hgs@50ms", "hgs", 50, 8, 8, 1.9, 160.0),  # best, 3x over
+            ("paper", 100, "all", "auto@50ms", "auto", 50, 8, 8, 3.2, 43.0),
+            ("paper", 100, "all", "ortools@50ms", "ortools", 50, 8, 7, 0.5, 50.0),  # unsolved: out
+            ("paper", 100, "all", "cw", "cw", "", 8, 8, 0.0, 1.0),  # no budget: not a contender
+            ("paper", 200, "all", "pyvrp@50ms", "pyvrp", 50, 4, 4, 2.0, 52.0),
+            ("paper", 200, "all", "auto@50ms", "auto", 50, 4, 4, 2.0, 47.0),  # level, faster: first
+        ],
+    )
+    row = next(line for line in leaders_table(tmp_path).splitlines() if line.startswith("| 50 ms"))
+    cells = [c.strip() for c in row.split("|")[2:-1]]
+    assert cells[0] == "HGS 1.90 % (160 ms); within 1.5x the budget: `auto` 3.20 % (43 ms)"
+    assert cells[1] == "`auto` 2.00 % (47 ms) = PyVRP 2.00 % (52 ms)"
+    assert leaders_table(tmp_path, "limited") == ""
+
+
+def test_the_paper_layout_puts_the_papers_methods_first_and_marks_what_was_not_run():
+    from benchmarks.writeup import paper_layout_tables
+
+    summary = [
+        {"preset": "paper", "n": "20", "set_name": "all", "method": "hgs@1000ms", "instances": "8",
+         "solved": "8", "mean_gap_pct": "0.0", "mean_wall_ms": "1016.0"},
+        {"preset": "paper", "n": "20", "set_name": "all", "method": "alns@1000ms", "instances": "8",
+         "solved": "7", "mean_gap_pct": "0.69", "mean_wall_ms": "1001.0"},
+    ]  # fmt: skip
+    gaps, times = paper_layout_tables(summary).split("\n\n**")
+    rows = [line for line in gaps.splitlines() if line.startswith("| ") and "---" not in line][1:]
+    assert [r.split(" | ")[0] for r in rows[:5]] == [
+        "| OR-Tools (ours: 1 s)", "| Clarke-Wright", "| PSO (not run here)", "| ACO (not run here)",
+        "| ALNS (ours: `alns` library, 1 s)",
+    ]  # fmt: skip
+    assert "| PSO (not run here) | 0.80 % | not run |" in gaps  # 2.386 h over the paper's best 2.367 h
+    assert "| ALNS (ours: `alns` library, 1 s) | 1.06 % | 0.69 % [7/8] |" in gaps
+    assert "| HGS-CVRP @ 1 s |  | 0.00 % |" in gaps
+    assert "| ALNS (ours: `alns` library, 1 s) | 12.10 | 1.00 |" in times
