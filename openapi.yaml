@@ -867,6 +867,18 @@ components:
           description: the UAV's position now (the request's coordinate kind) and soc in (0, 1]; routes
             then begin at index -1 (PROBLEM.md section 6). Without it the UAV waits at the base, full
           title: Start
+        incumbent:
+          anyOf:
+          - items:
+              minimum: -1
+              type: integer
+            maxItems: 20001
+            type: array
+          - type: 'null'
+          default: null
+          description: 're-planning: the route the UAV flies now over this request''s indices (from -1
+            with a `start`); points it misses are inserted, and the answer is never longer than it'
+          title: Incumbent
         committed:
           anyOf:
           - items:

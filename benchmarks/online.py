@@ -35,6 +35,9 @@ Policies:
 - `replan-best`: as `replan`, but it adopts the service's plan only when that ends earlier than
   its old plan repaired (a cancelled point dropped; an arrival inserted where it adds least,
   or as a trip of its own at the end); the repair is checked and costed by the evaluator.
+- `replan-incumbent`: as `replan`, but it sends its old route from here as `incumbent`
+  (`PlanOptions.incumbent`, the API's `incumbent`); the service repairs it (inserts what it
+  misses) and answers with the better of it and the new plan: `replan-best` done by the service.
 - `naive`: it finishes its current plan; arrivals wait in a queue until it is home (or are planned
   at once when it idles at the base); a cancelled point is skipped (dropped from the route, the
   rest flown as it was, no planner call).
@@ -73,11 +76,12 @@ DEFAULTS = {
     "clairvoyant_ms": 10000.0,
 }
 EPS_S = 1e-9
-POLICIES = ("replan", "replan-trip", "replan-best", "naive")
+POLICIES = ("replan", "replan-trip", "replan-best", "replan-incumbent", "naive")
 LABELS = {
     "replan": "re-plan",
     "replan-trip": "trip kept",
     "replan-best": "best of new and old",
+    "replan-incumbent": "service keeps the better (incumbent)",
     "naive": "naive",
 }
 
@@ -452,7 +456,10 @@ def simulate(scenario: Scenario, policy: str, plan_fn: PlanFn) -> Mission:
         if not points and not commits:
             return adopt(t, kind, point, state, None, None, None)
         problem = make_problem(state, points, commits)
-        call = plan_fn(problem)
+        incumbent = None
+        if policy == "replan-incumbent" and state is not None and kind in ("arrival", "cancel"):
+            incumbent = incumbent_route(state, commits[0] if commits else 0, scenario, problem, point, kind)
+        call = plan_fn(problem, incumbent) if incumbent is not None else plan_fn(problem)
         if policy == "replan-best" and kind in ("arrival", "cancel"):
             commit = commits[0] if commits else 0
             repaired = repair(state, commit, scenario, remove=point if kind == "cancel" else None,
@@ -572,6 +579,25 @@ def repair(
     return problem, local_route
 
 
+def incumbent_route(
+    state: UavState, commit: int, scenario: Scenario, problem: Problem, point: int, kind: str
+):
+    """The old route from here in `problem`'s local indices (a cancelled point dropped, an arrival
+    left out: the service inserts what the incumbent misses); None when there is none."""
+    repaired = repair(state, commit, scenario, remove=point if kind == "cancel" else None)
+    if repaired is None:
+        return None
+    old_problem, old_route = repaired
+    local = {g: i + 1 for i, g in enumerate(problem.global_ids)}
+    out = []
+    for n in old_route:
+        if n <= 0:
+            out.append(n)
+        elif old_problem.global_ids[n - 1] in local:
+            out.append(local[old_problem.global_ids[n - 1]])
+    return out
+
+
 def drop_point(
     plan: Plan, state: UavState, commit: int, scenario: Scenario, adopt, t: float, point: int
 ) -> Plan:
@@ -591,9 +617,8 @@ def in_process_plan_fn(planner, budget_ms: float) -> PlanFn:
     from service.planning import PlanOptions
     from service.timing import Budget
 
-    options = PlanOptions()
-
-    def plan_fn(problem: Problem) -> PlanCall:
+    def plan_fn(problem: Problem, incumbent: list[int] | None = None) -> PlanCall:
+        options = PlanOptions(incumbent=None if incumbent is None else tuple(incumbent))
         cpu0 = time.process_time()
         started = time.perf_counter()
         budget = Budget.start(budget_ms, started)

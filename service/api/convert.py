@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
@@ -78,7 +79,29 @@ def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POI
         origin_deg=None if request.origin is None else (request.origin.lat, request.origin.lon),
         altitude_m=request.altitude_m,
     )
+    _check_incumbent(request, instance)
     return ParsedRequest(instance, frame, plan_options(request))
+
+
+def _check_incumbent(request: RouteRequest, instance: Instance) -> None:
+    """An incumbent route names points of this request, each at most once, from -1 with a start."""
+    route = request.incumbent
+    if route is None:
+        return
+    n = instance.n_points
+    if len(route) < 2 or route[-1] != 0 or route[0] != (-1 if request.start is not None else 0):
+        first = "-1 (the start)" if request.start is not None else "0"
+        raise InstanceError("incumbent", f"a route must begin at {first} and end at 0")
+    body = route[1:]
+    outside = sorted({i for i in body if not 0 <= i <= n})
+    if outside:
+        raise InstanceError(
+            "incumbent", f"indices outside 0..{n}: {outside[:20]}", [i for i in outside if i > 0]
+        )
+    counts = Counter(i for i in body if i > 0)
+    twice = sorted(i for i, c in counts.items() if c > 1)
+    if twice:
+        raise InstanceError("incumbent", f"points listed more than once: {twice[:20]}", twice)
 
 
 def _check_points(request: RouteRequest, max_points: int) -> None:
@@ -136,6 +159,7 @@ def plan_options(request: RouteRequest) -> PlanOptions:
         augment=request.augment,
         seed=request.seed or 0,
         refine=request.refine,
+        incumbent=None if request.incumbent is None else tuple(request.incumbent),
     )
 
 

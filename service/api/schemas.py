@@ -141,6 +141,12 @@ class RouteRequest(_Strict):
         description="the UAV's position now (the request's coordinate kind) and soc in (0, 1]; routes "
         "then begin at index -1 (PROBLEM.md section 6). Without it the UAV waits at the base, full",
     )
+    incumbent: list[Annotated[int, Field(strict=True, ge=-1)]] | None = Field(
+        default=None,
+        max_length=20001,
+        description="re-planning: the route the UAV flies now over this request's indices (from -1 "
+        "with a `start`); points it misses are inserted, and the answer is never longer than it",
+    )
     committed: list[Annotated[int, Field(strict=True, ge=1)]] | None = Field(
         default=None,
         max_length=10000,

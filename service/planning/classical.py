@@ -8,8 +8,10 @@ the learned planner fails, and benchmarks run it as "CW + refine".
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 from service.core.instance import Instance
+from service.planning.incumbent import keep_the_better
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, stage
 from service.planning.result import CLASSICAL_MODEL, ModelInfo, PlanResult
@@ -60,9 +62,15 @@ class ClassicalPlanner:
     def plan(
         self, instance: Instance, options: PlanOptions, budget: Budget, reason: str | None = None
     ) -> PlanResult:
+        if options.incumbent is not None:
+            result = self.plan(instance, replace(options, incumbent=None), budget, reason)
+            return keep_the_better(instance, result, options.incumbent)
         if instance.start is not None:
             return plan_from_start(
-                lambda base, left: self.plan(base, options, left, reason), instance, budget, options.decoding
+                lambda base, left: self.plan(base, replace(options, incumbent=None), left, reason),
+                instance,
+                budget,
+                options.decoding,
             )
         started = time.perf_counter()
         inner = budget.less_ms(TIMING.plan_reserve_ms(instance.n_points, budget.total_ms))

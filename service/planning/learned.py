@@ -17,7 +17,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +38,7 @@ from service.inference.problems import RoutingBatch
 from service.planning.auto import plan_auto, predicted_ms
 from service.planning.classical import ClassicalPlanner
 from service.planning.costs import CostModel, calibrate
+from service.planning.incumbent import keep_the_better
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, decoded_label, decoded_outcome, stage
 from service.planning.result import ModelInfo, PlanResult
@@ -138,10 +139,17 @@ class LearnedPlanner:
         return RoutingBatch.sectors(instance, size, range_norm_max=trained["range_norm_max"])
 
     def plan(self, instance: Instance, options: PlanOptions, budget: Budget) -> PlanResult:
-        """A feasible ordered route within `budget` (see the module docstring)."""
+        """A feasible ordered route within `budget` (see the module docstring); never worse than
+        `options.incumbent`, repaired."""
+        if options.incumbent is not None:
+            result = self.plan(instance, replace(options, incumbent=None), budget)
+            return keep_the_better(instance, result, options.incumbent)
         if instance.start is not None:
             return plan_from_start(
-                lambda base, left: self.plan(base, options, left), instance, budget, options.decoding
+                lambda base, left: self.plan(base, replace(options, incumbent=None), left),
+                instance,
+                budget,
+                options.decoding,
             )
         started = time.perf_counter()
         inner = budget.less_ms(TIMING.plan_reserve_ms(instance.n_points, budget.total_ms))

@@ -14,7 +14,8 @@ class PlanOptions:
     """`decoding` "auto" lets the planner choose; an explicit strategy runs alone, with its width.
 
     `refine`: None lets auto decide (it refines), True/False forces it; explicit strategies
-    refine only when it is True. `seed` seeds sampling and refinement.
+    refine only when it is True. `seed` seeds sampling and refinement. `incumbent` is the route
+    the UAV flies now (re-planning): the answer is never worse than it, repaired.
     """
 
     decoding: Decoding = "auto"
@@ -23,6 +24,7 @@ class PlanOptions:
     augment: bool | None = None
     seed: int = 0
     refine: bool | None = None
+    incumbent: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.decoding not in DECODINGS:
