@@ -282,7 +282,7 @@ class _Scheduler:
             improved = False
             _, finish = self.cost(s)
             order = sorted(range(self.fleet.n_uavs), key=lambda u: -finish[u])
-            for move in (self._moves, self._swaps, self._splits, self._starts):
+            for move in (self._moves, self._swaps, self._splits, self._points, self._starts):
                 found = move(s, best, order, deadline)
                 if found is not None:
                     s, best = found
@@ -354,6 +354,41 @@ class _Scheduler:
                         c = self._try(t, best, deadline)
                         if c is not None:
                             return t, c
+        except TimeoutError:
+            return None
+        return None
+
+    def _insert_at(self, trip: tuple[int, ...], point: int) -> int:
+        """The cheapest position to insert `point` into `trip` (base at both ends)."""
+        xy = self.t.xy
+        nodes = np.array([0, *trip, 0])
+        a, b = xy[nodes[:-1]], xy[nodes[1:]]
+        p = xy[point]
+        delta = np.hypot(*(a - p).T) + np.hypot(*(b - p).T) - np.hypot(*(a - b).T)
+        return int(np.argmin(delta))
+
+    def _points(self, s, best, order, deadline):
+        """Move one point of the critical UAV's trips into another UAV's trip (cheapest position)."""
+        try:
+            a = order[0]
+            for k in s.assign[a]:
+                trip = s.trips[k]
+                if len(trip) < 2:
+                    continue
+                for idx, point in enumerate(trip):
+                    rest = tuple(self.t.orient(list(trip[:idx] + trip[idx + 1 :])))
+                    for b in order[1:]:
+                        for kb in s.assign[b]:
+                            target = s.trips[kb]
+                            pos = self._insert_at(target, point)
+                            grown = tuple(self.t.orient([*target[:pos], point, *target[pos:]]))
+                            if not self.can(b, grown):
+                                continue
+                            t = s.copy()
+                            t.trips[k], t.trips[kb] = rest, grown
+                            c = self._try(t, best, deadline)
+                            if c is not None:
+                                return t, c
         except TimeoutError:
             return None
         return None
