@@ -33,15 +33,13 @@ BENCHMARKS.md are written by benchmarks/run_full.sh, which names benchmarks/resu
 from __future__ import annotations
 
 import argparse
-import contextlib
 import datetime
-import platform
 import shlex
-import subprocess
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
+
+from benchmarks.machine import machine_description, versions
 
 PEERS = ["hgs", "vroom", "alns"]  # benchmarks/peers; skipped with a message when not installed
 SUITES = {
@@ -136,18 +134,6 @@ SUITES["fleet"] = {  # benchmarks/fleet.py: fleets at one base, auto against rou
     "instances_above_100": 1,
     "long_instances": 0,
 }
-VERSIONED = (
-    "numpy",
-    "onnxruntime",
-    "pyvrp",
-    "ortools",
-    "hygese",
-    "pyvroom",
-    "alns",
-    "fastapi",
-    "uvicorn",
-    "matplotlib",
-)
 
 
 def _csv_list(kind):
@@ -228,27 +214,6 @@ def fresh_output_dir(suite: str, root: Path = OUTPUT_ROOT) -> Path:
             continue
         return path
     raise RuntimeError(f"no free output folder under {root}")
-
-
-def machine_description() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in subprocess.run(["lscpu"], capture_output=True, text=True, timeout=5).stdout.splitlines():
-            if line.startswith("Model name:"):
-                cpu = line.split(":", 1)[1].strip()
-    except (OSError, subprocess.SubprocessError):
-        pass
-    import os
-
-    return f"{cpu}, {os.cpu_count()} logical CPUs, Python {platform.python_version()}"
-
-
-def versions() -> str:
-    found = []
-    for name in VERSIONED:
-        with contextlib.suppress(metadata.PackageNotFoundError):
-            found.append(f"{name} {metadata.version(name)}")
-    return ", ".join(found)
 
 
 def command_line(args: argparse.Namespace) -> list[str]:

@@ -257,7 +257,7 @@ def parse_args(argv=None):
 
 
 def main(argv=None) -> int:
-    from benchmarks.cli import machine_description, versions
+    from benchmarks.machine import machine_description, versions
 
     args = parse_args(argv)
     out = Path(args.out)

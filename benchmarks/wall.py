@@ -16,6 +16,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -150,7 +151,7 @@ def run_wall(args: argparse.Namespace, config: dict, command: str) -> int:
     """The `wall` suite: writes results.md and raw.csv into config["out"]; 1 on any error."""
     import httpx
 
-    from benchmarks.cli import machine_description, versions
+    from benchmarks.machine import machine_description, versions
 
     out = Path(config["out"])
     out.mkdir(parents=True, exist_ok=True)
@@ -162,6 +163,7 @@ def run_wall(args: argparse.Namespace, config: dict, command: str) -> int:
     proc, log = start_server(server_args, port, out / "server.log")
     cells: list[WallCell] = []
     rows: list[dict] = []
+    load_before = os.getloadavg()
     started = time.perf_counter()
     try:
         readiness = wait_ready(base_url, proc, 180.0)
@@ -187,6 +189,7 @@ def run_wall(args: argparse.Namespace, config: dict, command: str) -> int:
     finally:
         stop_server(proc, log)
     elapsed = time.perf_counter() - started
+    load_after = os.getloadavg()
     header = "\n".join(
         [
             "# Benchmark `wall`: latency budgets in the caller's wall time",
@@ -198,7 +201,9 @@ def run_wall(args: argparse.Namespace, config: dict, command: str) -> int:
             f"- requests: `decoding: auto`, preset paper, 8 seeded instances per size (the four sets in turn), "
             f"{config['requests']} timed per (n, budget) after {config['warmup']} untimed",
             f"- machine: {machine_description()} (client and server share it); {versions()}",
-            f"- run time {elapsed:.0f} s",
+            f"- run time {elapsed:.0f} s; load average (1, 5, 15 min) at the start "
+            f"{', '.join(f'{x:.1f}' for x in load_before)}, at the end {', '.join(f'{x:.1f}' for x in load_after)} "
+            "(everything runnable on the machine, this run's client and server included)",
         ]
     )
     text = markdown(cells, header)
