@@ -505,6 +505,9 @@ def build(results: Path, notes: Path | None) -> str:
     if wall.is_file():
         header, tables = strip_wall(wall.read_text(encoding="utf-8"))
         parts += ["## Budgets in the caller's wall time", "", WALL_INTRO, "", header, "", tables, ""]
+        wall_notes = results / "wall" / "notes.md"  # hand-written: what the run says
+        if wall_notes.is_file():
+            parts += [wall_notes.read_text(encoding="utf-8").strip(), ""]
     online = results / "online" / "results.md"
     if online.is_file():
         header, tables = strip_title(online.read_text(encoding="utf-8"))
