@@ -373,7 +373,9 @@ FLEET_INTRO = (
     "between UAVs), `round-robin` plans one route with the same planner and budget and deals its trips "
     "out in turn. Every answer re-checked by `service.core.fleet.evaluate_fleet`. No PyVRP or OR-Tools "
     "fleet model yet: PyVRP's `max_distance` bounds a route, not each trip between reloads, and neither "
-    "models pads shared over time."
+    "models pads shared over time. Run on 2 shared cores with a load average of about 5-6 (other jobs "
+    "running): wall times and the budget-bound quality are pessimistic, and the learned planner's trips "
+    "at a given budget vary with the load (round-robin at 1 s is sometimes worse than at 200 ms)."
 )
 
 
