@@ -1,4 +1,5 @@
-"""Write the seeded example missions that the shipped policy serves (examples/mission_*.json).
+"""Write the seeded example missions that the shipped policy serves (examples/mission_*.json,
+examples/replan_30_xy.json).
 
     .venv/bin/python scripts/make_examples.py          # rewrite them
     .venv/bin/python scripts/make_examples.py --check  # exit 1 when a committed file differs
@@ -60,7 +61,25 @@ def missions() -> dict[str, dict]:
             ],
             **common,
         }
+    out["replan_30_xy.json"] = replan_example(out["mission_30_xy.json"])
     return out
+
+
+def replan_example(mission: dict) -> dict:
+    """The 30-point mission re-planned in flight (PROBLEM.md section 6): the UAV is 1.2 km east of
+    the base at 55 % charge, flying to its nearest point (committed), and two points need a 60 s
+    and a 30 s inspection hover."""
+    points = [dict(p) for p in mission["points"]]
+    xy = np.array([[p["x"], p["y"]] for p in points])
+    start = np.array([1200.0, 0.0])
+    nearest = int(np.argmin(np.hypot(*(xy - start).T))) + 1
+    points[4]["hover_s"], points[11]["hover_s"] = 60.0, 30.0
+    return {
+        **{k: v for k, v in mission.items() if k != "points"},
+        "start": {"x": float(start[0]), "y": float(start[1]), "soc": 0.55},
+        "committed": [nearest],
+        "points": points,
+    }
 
 
 def render(payload: dict) -> str:
