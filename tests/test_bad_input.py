@@ -318,7 +318,7 @@ def test_slow_body_is_408():
     from starlette.requests import Request
 
     from service.api.errors import ApiError
-    from service.api.routes import _read_body
+    from service.api.intake import read_body
 
     async def receive():
         await anyio.sleep(2)
@@ -327,7 +327,7 @@ def test_slow_body_is_408():
     async def read():
         request = Request({"type": "http", "method": "POST", "path": "/route", "headers": []}, receive)
         with pytest.raises(ApiError) as refused:
-            await _read_body(request, limit=1000, timeout_s=0.05)
+            await read_body(request, limit=1000, timeout_s=0.05)
         assert refused.value.status_code == 408 and refused.value.reason == "body_timeout"
 
     anyio.run(read)

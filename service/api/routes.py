@@ -21,7 +21,9 @@ from pydantic import ValidationError
 
 from service.api.convert import ParsedRequest, build_response, request_to_instance
 from service.api.errors import ApiError, from_instance_error, from_validation_error
+from service.api.exports import FORMAT_MEDIA_TYPES, check_export_fields, render_body
 from service.api.fleet import route_fleet
+from service.api.intake import check_content_type, read_body
 from service.api.metrics import Metrics, strategy_label
 from service.api.planning import PlannerState, request_budget
 from service.api.schemas import ErrorBody, Readiness, RouteRequest
@@ -33,11 +35,6 @@ from service.planning import plan_checked
 log = logging.getLogger("uav_route.routes")
 
 OutputFormatName = Literal["json", "geojson", "plan", "wpl"]
-FORMAT_MEDIA_TYPES = {
-    "geojson": "application/geo+json",
-    "plan": "application/json",
-    "wpl": "text/plain",
-}
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorBody, "description": text}
     for code, text in {
@@ -92,94 +89,6 @@ async def require_api_key(
 
 PlannerDep = Annotated[PlannerState, Depends(get_planner_state)]
 ApiKeyDep = Annotated[None, Depends(require_api_key)]
-
-
-def _check_content_type(request: Request) -> None:
-    content_type = request.headers.get("content-type")
-    if not content_type:
-        return
-    media = content_type.split(";", 1)[0].strip().lower()
-    if media == "application/json" or media.endswith("+json"):
-        return
-    raise ApiError(
-        415, f"Content-Type must be application/json, got {media!r}", "unsupported_media_type", "Content-Type"
-    )
-
-
-async def _read_body(request: Request, limit: int, timeout_s: float) -> bytes:
-    """The raw body, refused early when too large (declared or streamed) or too slow (408)."""
-    try:
-        with anyio.fail_after(timeout_s):
-            return await _read_limited(request, limit)
-    except TimeoutError:
-        raise ApiError(
-            408, f"the request body did not arrive within {timeout_s:g} s", "body_timeout"
-        ) from None
-
-
-async def _read_limited(request: Request, limit: int) -> bytes:
-    too_large = ApiError(413, f"request body exceeds the limit of {limit} bytes", "body_too_large")
-    declared = request.headers.get("content-length")
-    if declared is not None:
-        try:
-            declared_bytes = int(declared)
-        except ValueError:
-            raise ApiError(
-                400, "invalid Content-Length header", "malformed_request", "Content-Length"
-            ) from None
-        if declared_bytes > limit:
-            raise too_large
-    chunks: list[bytes] = []
-    total = 0
-    async for chunk in request.stream():
-        total += len(chunk)
-        if total > limit:
-            raise too_large
-        chunks.append(chunk)
-    return b"".join(chunks)
-
-
-GEOGRAPHIC_FORMATS = ("geojson", "plan", "wpl")
-
-
-def _check_export_fields(fmt: str, request: RouteRequest, parsed: ParsedRequest) -> None:
-    """The cross-field rule of the schema, before any planning: a geographic export of an x/y
-    request needs its `origin` (422 naming it, as for any other invalid field)."""
-    exports = [f"format={fmt}"] if fmt in GEOGRAPHIC_FORMATS else []
-    exports += ["include_geojson"] if request.include_geojson else []
-    if exports and not parsed.frame.geographic and parsed.frame.origin_deg is None:
-        raise ApiError(
-            422,
-            f"origin: {' and '.join(exports)} of an x/y request needs `origin`, the base station's WGS84 "
-            'position, e.g. "origin": {"lat": 48.137, "lon": 11.575} (x east, y north of it in metres)',
-            "missing_origin",
-            "origin",
-        )
-
-
-def _render(fmt: str, body: dict[str, Any], parsed: ParsedRequest) -> tuple[bytes, str]:
-    """service.formats.render, imported lazily: 400 when unavailable, 422 when the request lacks what
-    the format needs (`field` names it; `_check_export_fields` refuses the known case before planning)."""
-    field = "format" if fmt != "json" else "include_geojson"
-    try:
-        from service.formats import render
-    except ImportError:
-        raise ApiError(
-            400, f"the {fmt} output is not available in this build", "format_unavailable", field
-        ) from None
-    try:
-        content, media_type = render(fmt, body, parsed.instance, parsed.frame)
-    except (ValueError, LookupError, NotImplementedError) as err:
-        at_fault = getattr(err, "field", None)
-        if at_fault and at_fault != "format":
-            raise ApiError(422, f"{at_fault}: {err} (format={fmt})", "format_input", at_fault) from None
-        raise ApiError(400, f"cannot render format {fmt!r}: {err}", "format_unavailable", field) from None
-    if isinstance(content, (dict, list)):
-        text: str | bytes = json.dumps(content, allow_nan=False)
-    else:
-        text = content
-    data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
-    return data, media_type or FORMAT_MEDIA_TYPES.get(fmt, "application/octet-stream")
 
 
 @dataclass(frozen=True)
@@ -262,24 +171,9 @@ def _route(
         content, strategy = route_fleet(request, fmt, state, settings, started)
         media_type = FORMAT_MEDIA_TYPES.get(fmt, "application/json")
         return RouteOutcome(content, media_type, strategy_label(strategy))
-    try:
-        parsed = request_to_instance(request, max_points=settings.max_points)
-    except InstanceError as err:
-        raise from_instance_error(err) from None
-    except (ValueError, ArithmeticError) as err:
-        log.info("request parameters rejected: %s", err)
-        raise ApiError(
-            422, "the uav/charger parameters are out of any usable range", "invalid_instance"
-        ) from None
-    _check_export_fields(fmt, request, parsed)
-    budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
-    if budget_ms > settings.max_budget_ms:
-        raise ApiError(
-            422,
-            f"latency_budget_ms: {budget_ms:g} ms is above this server's limit of {settings.max_budget_ms:g} ms",
-            "budget_limit",
-            "latency_budget_ms",
-        )
+    parsed = _parsed(request, settings)
+    check_export_fields(fmt, request, parsed)
+    budget_ms = _budget_ms(request, settings)
     budget = request_budget(budget_ms, started, parsed.instance.n_points)
     try:
         checked = plan_checked(state.planner, state.fallback, parsed.instance, parsed.options, budget)
@@ -298,12 +192,12 @@ def _route(
     body = build_response(parsed.instance, parsed.frame, checked.evaluation, report, checked.model.to_dict())
     strategy = strategy_label(decoding.strategy)
     if request.include_geojson:
-        body["geojson"] = json.loads(_render("geojson", body, parsed)[0])
+        body["geojson"] = json.loads(render_body("geojson", body, parsed)[0])
     if fmt == "json":
         content, wall_ms = _json_with_wall_ms(body, budget)
         media_type = "application/json"
     else:
-        content, media_type = _render(fmt, body, parsed)
+        content, media_type = render_body(fmt, body, parsed)
         wall_ms = budget.elapsed_ms()
 
     metrics.instance_points.observe(parsed.instance.n_points)
@@ -314,6 +208,30 @@ def _route(
     if cause is not None:
         metrics.fallbacks.labels(cause=cause).inc()
     return RouteOutcome(content, media_type, strategy)
+
+
+def _parsed(request: RouteRequest, settings: Settings) -> ParsedRequest:
+    try:
+        return request_to_instance(request, max_points=settings.max_points)
+    except InstanceError as err:
+        raise from_instance_error(err) from None
+    except (ValueError, ArithmeticError) as err:
+        log.info("request parameters rejected: %s", err)
+        raise ApiError(
+            422, "the uav/charger parameters are out of any usable range", "invalid_instance"
+        ) from None
+
+
+def _budget_ms(request: RouteRequest, settings: Settings) -> float:
+    budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
+    if budget_ms > settings.max_budget_ms:
+        raise ApiError(
+            422,
+            f"latency_budget_ms: {budget_ms:g} ms is above this server's limit of {settings.max_budget_ms:g} ms",
+            "budget_limit",
+            "latency_budget_ms",
+        )
+    return budget_ms
 
 
 WALL_MS_PLACEHOLDER = -1.0  # a value no measurement takes; serialised as `"wall_ms": -1.0`
@@ -373,8 +291,8 @@ async def post_route(
     # middleware's clock, before routing and the body's read and parse).
     started = getattr(request.state, "arrived", None) or time.perf_counter()
     settings: Settings = request.app.state.settings
-    _check_content_type(request)
-    raw = await _read_body(request, settings.max_body_bytes, settings.body_timeout_s)
+    check_content_type(request)
+    raw = await read_body(request, settings.max_body_bytes, settings.body_timeout_s)
     cancel = CancelToken()
     work = partial(route_sync, raw, format, state, settings, request.app.state.metrics, started, cancel)
     outcome = await plan_while_connected(request, work, cancel)
