@@ -20,7 +20,14 @@ from service.api.planning import PlannerState, request_budget
 from service.api.schemas import LatLonPoint, LatLonStart, RouteRequest
 from service.api.settings import Settings
 from service.core.charging import ChargerParams
-from service.core.fleet import FleetError, FleetEvaluation, FleetInstance, FleetUav, evaluate_fleet
+from service.core.fleet import (
+    FleetError,
+    FleetEvaluation,
+    FleetInstance,
+    FleetUav,
+    UavFigures,
+    evaluate_fleet,
+)
 from service.core.geo import local_m_to_wgs84, wgs84_to_local_m
 from service.core.instance import DEFAULT_MAX_POINTS, InstanceError
 from service.core.physics import ParameterError, RotorParams
@@ -37,45 +44,11 @@ FLEET_RESERVE_MS = (5.0, 0.03)  # kept from the planner beyond a route's respons
 
 def request_to_fleet(request: RouteRequest, max_points: int) -> tuple[FleetInstance, GeoFrame]:
     """Validate beyond the schema and build the fleet; raises InstanceError (FleetError) naming the field."""
-    if "uav" in request.model_fields_set:
-        raise FleetError("uav", "give either `uav` (one UAV) or `uavs` (a fleet), not both")
-    for name in ("start", "committed"):
-        if getattr(request, name) is not None:
-            raise FleetError(
-                name, f"with `uavs`, each UAV's start is `uavs[i].start`; top-level `{name}` is for `uav`"
-            )
+    _check_fleet_fields(request)
     _check_points(request, max_points)
     geographic = isinstance(request.base, LatLonPoint)
     xy, lat_lon, _ = _local_positions_m(request)
-    uavs = []
-    for i, spec in enumerate(request.uavs or []):
-        try:
-            rotor = RotorParams(**{name: getattr(spec, name) for name in ROTOR_FIELDS})
-            params = UavParams(
-                speed_mps=spec.speed_mps,
-                battery_wh=spec.battery_wh,
-                soc_min=spec.soc_min,
-                rotor=rotor,
-                flight_power_override_w=spec.flight_power_w,
-                hover_power_override_w=spec.hover_power_w,
-            )
-        except ParameterError as err:
-            raise FleetError(f"uavs[{i}].{err.field.split('.')[-1]}", err.message, uav_indices=[i]) from None
-        start = None
-        if spec.start is not None:
-            if isinstance(spec.start, LatLonStart) != geographic:
-                raise FleetError(
-                    f"uavs[{i}].start", "the start must use the request's coordinate kind (x/y or lat/lon)"
-                )
-            if geographic:
-                lat0, lon0 = lat_lon[0]
-                position = wgs84_to_local_m(
-                    np.array([spec.start.lat]), np.array([spec.start.lon]), lat0, lon0
-                )[0]
-            else:
-                position = np.array([spec.start.x, spec.start.y], dtype=np.float64)
-            start = StartState(position, spec.start.soc)
-        uavs.append(FleetUav(spec.id, params, start))
+    uavs = [_fleet_uav(i, spec, geographic, lat_lon) for i, spec in enumerate(request.uavs or [])]
     try:
         charger = ChargerParams(**request.charger.model_dump())
     except ParameterError as err:
@@ -102,6 +75,46 @@ def request_to_fleet(request: RouteRequest, max_points: int) -> tuple[FleetInsta
     return fleet, frame
 
 
+def _check_fleet_fields(request: RouteRequest) -> None:
+    """The single-UAV fields a fleet request must not give."""
+    if "uav" in request.model_fields_set:
+        raise FleetError("uav", "give either `uav` (one UAV) or `uavs` (a fleet), not both")
+    for name in ("start", "committed"):
+        if getattr(request, name) is not None:
+            raise FleetError(
+                name, f"with `uavs`, each UAV's start is `uavs[i].start`; top-level `{name}` is for `uav`"
+            )
+
+
+def _fleet_uav(i: int, spec, geographic: bool, lat_lon) -> FleetUav:
+    """`uavs[i]` of the request as a FleetUav (its start in the request's local frame)."""
+    try:
+        rotor = RotorParams(**{name: getattr(spec, name) for name in ROTOR_FIELDS})
+        params = UavParams(
+            speed_mps=spec.speed_mps,
+            battery_wh=spec.battery_wh,
+            soc_min=spec.soc_min,
+            rotor=rotor,
+            flight_power_override_w=spec.flight_power_w,
+            hover_power_override_w=spec.hover_power_w,
+        )
+    except ParameterError as err:
+        raise FleetError(f"uavs[{i}].{err.field.split('.')[-1]}", err.message, uav_indices=[i]) from None
+    start = None
+    if spec.start is not None:
+        if isinstance(spec.start, LatLonStart) != geographic:
+            raise FleetError(
+                f"uavs[{i}].start", "the start must use the request's coordinate kind (x/y or lat/lon)"
+            )
+        if geographic:
+            lat0, lon0 = lat_lon[0]
+            position = wgs84_to_local_m(np.array([spec.start.lat]), np.array([spec.start.lon]), lat0, lon0)[0]
+        else:
+            position = np.array([spec.start.x, spec.start.y], dtype=np.float64)
+        start = StartState(position, spec.start.soc)
+    return FleetUav(spec.id, params, start)
+
+
 def fleet_error(err: InstanceError) -> ApiError:
     error = from_instance_error(err)
     uav_indices = getattr(err, "uav_indices", None)
@@ -114,55 +127,10 @@ def fleet_error(err: InstanceError) -> ApiError:
 
 def route_fleet(request: RouteRequest, fmt: str, state: PlannerState, settings: Settings, started: float):
     """The fleet answer as JSON bytes and the strategy label; raises ApiError for bad input."""
-    if fmt in ("plan", "wpl"):
-        raise ApiError(
-            422,
-            f"format: a fleet answer has no {fmt} export yet (json or geojson)",
-            "format_input",
-            "format",
-        )
-    geographic_export = fmt == "geojson" or request.include_geojson
-    if geographic_export and not isinstance(request.base, LatLonPoint) and request.origin is None:
-        raise ApiError(
-            422,
-            "origin: a geojson export of an x/y request needs `origin`, the base station's WGS84 position",
-            "missing_origin",
-            "origin",
-        )
-    try:
-        fleet, frame = request_to_fleet(request, settings.max_points)
-    except InstanceError as err:
-        raise fleet_error(err) from None
-    except (ValueError, ArithmeticError) as err:
-        log.info("fleet parameters rejected: %s", err)
-        raise ApiError(
-            422, "the uav/charger parameters are out of any usable range", "invalid_instance"
-        ) from None
-    budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
-    if budget_ms > settings.max_budget_ms:
-        raise ApiError(
-            422,
-            f"latency_budget_ms: {budget_ms:g} ms is above this server's limit of {settings.max_budget_ms:g} ms",
-            "budget_limit",
-            "latency_budget_ms",
-        )
-    # the fleet's re-check and body cost more than one route's (measured: 10-15 ms at n = 200, 4 UAVs)
-    reserve_ms = FLEET_RESERVE_MS[0] + FLEET_RESERVE_MS[1] * fleet.n_points
-    budget = request_budget(budget_ms, started, fleet.n_points).less_ms(reserve_ms)
-    options = plan_options(request)
-    fallback_reason = None
-    try:
-        plan = plan_fleet(fleet, state.planner, options, budget)
-        evaluation = evaluate_fleet(fleet, plan.routes)
-    except InstanceError as err:
-        raise fleet_error(err) from None
-    except Exception as err:
-        if state.planner is state.fallback:
-            raise
-        log.exception("the fleet planner failed with the learned planner; classical trips instead")
-        fallback_reason = f"the planner failed: {type(err).__name__}"
-        plan = plan_fleet(fleet, state.fallback, options, budget)
-        evaluation = evaluate_fleet(fleet, plan.routes)
+    geographic_export = _check_export(request, fmt)
+    fleet, frame = _request_fleet(request, settings)
+    budget = _fleet_budget(request, settings, started, fleet)
+    plan, evaluation, fallback_reason = _plan_checked(fleet, state, plan_options(request), budget)
     body = fleet_body(fleet, frame, evaluation, plan, fallback_reason)
     body["decoding"]["wall_ms"] = round(budget.elapsed_ms(), 3)
     if not _finite(body):
@@ -178,6 +146,74 @@ def route_fleet(request: RouteRequest, fmt: str, state: PlannerState, settings: 
             return json.dumps(collection, allow_nan=False).encode("utf-8"), plan.strategy
         body["geojson"] = collection
     return json.dumps(body, allow_nan=False).encode("utf-8"), plan.strategy
+
+
+def _check_export(request: RouteRequest, fmt: str) -> bool:
+    """Refuse the exports a fleet answer lacks; whether the answer carries a geographic export."""
+    if fmt in ("plan", "wpl"):
+        raise ApiError(
+            422,
+            f"format: a fleet answer has no {fmt} export yet (json or geojson)",
+            "format_input",
+            "format",
+        )
+    geographic_export = fmt == "geojson" or request.include_geojson
+    if geographic_export and not isinstance(request.base, LatLonPoint) and request.origin is None:
+        raise ApiError(
+            422,
+            "origin: a geojson export of an x/y request needs `origin`, the base station's WGS84 position",
+            "missing_origin",
+            "origin",
+        )
+    return geographic_export
+
+
+def _request_fleet(request: RouteRequest, settings: Settings) -> tuple[FleetInstance, GeoFrame]:
+    """`request_to_fleet`, its errors as ApiError."""
+    try:
+        return request_to_fleet(request, settings.max_points)
+    except InstanceError as err:
+        raise fleet_error(err) from None
+    except (ValueError, ArithmeticError) as err:
+        log.info("fleet parameters rejected: %s", err)
+        raise ApiError(
+            422, "the uav/charger parameters are out of any usable range", "invalid_instance"
+        ) from None
+
+
+def _fleet_budget(request: RouteRequest, settings: Settings, started: float, fleet: FleetInstance) -> Budget:
+    """The planner's budget: the request's (within the server's limit) less the fleet's reserve."""
+    budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
+    if budget_ms > settings.max_budget_ms:
+        raise ApiError(
+            422,
+            f"latency_budget_ms: {budget_ms:g} ms is above this server's limit of {settings.max_budget_ms:g} ms",
+            "budget_limit",
+            "latency_budget_ms",
+        )
+    # the fleet's re-check and body cost more than one route's (measured: 10-15 ms at n = 200, 4 UAVs)
+    reserve_ms = FLEET_RESERVE_MS[0] + FLEET_RESERVE_MS[1] * fleet.n_points
+    return request_budget(budget_ms, started, fleet.n_points).less_ms(reserve_ms)
+
+
+def _plan_checked(
+    fleet: FleetInstance, state: PlannerState, options, budget: Budget
+) -> tuple[FleetPlan, FleetEvaluation, str | None]:
+    """The plan, its evaluation and the fallback's reason (None: the planner answered)."""
+    fallback_reason = None
+    try:
+        plan = plan_fleet(fleet, state.planner, options, budget)
+        evaluation = evaluate_fleet(fleet, plan.routes)
+    except InstanceError as err:
+        raise fleet_error(err) from None
+    except Exception as err:
+        if state.planner is state.fallback:
+            raise
+        log.exception("the fleet planner failed with the learned planner; classical trips instead")
+        fallback_reason = f"the planner failed: {type(err).__name__}"
+        plan = plan_fleet(fleet, state.fallback, options, budget)
+        evaluation = evaluate_fleet(fleet, plan.routes)
+    return plan, evaluation, fallback_reason
 
 
 def _lat_lon(fleet: FleetInstance, frame: GeoFrame, request: RouteRequest):
@@ -219,32 +255,7 @@ def fleet_body(
 ) -> dict[str, Any]:
     """The FleetResponse body; every figure from the core fleet evaluator."""
     no_names = replace(frame, point_ids=[None] * fleet.n_points, lat_lon_deg=None)
-    entries = []
-    for figures in evaluation.uavs:
-        u = figures.index
-        points = [p for p in figures.evaluation.route if p > 0]
-        single = build_response(fleet.uav_instance(u, points), no_names, figures.evaluation, {}, {})
-        for k, trip in enumerate(single["trips"]):
-            trip["wait_s"] = figures.wait_s[k]
-            start = figures.charge_start_s[k]
-            trip["charge_start_s"] = None if math.isnan(start) else start
-        entries.append(
-            {
-                "uav": figures.id,
-                "route": single["route"],
-                "trips": single["trips"],
-                "legs": single["legs"],
-                "mission_time_s": single["mission_time_s"],
-                "wait_s": figures.total_wait_s,
-                "finish_s": figures.finish_s,
-                "flight_time_s": single["flight_time_s"],
-                "hover_charge_time_s": single["hover_charge_time_s"],
-                "final_recharge_s": single["final_recharge_s"],
-                "task_hover_time_s": single["task_hover_time_s"],
-                "distance_m": single["distance_m"],
-                "max_trip_distance_m": single["max_trip_distance_m"],
-            }
-        )
+    entries = [_uav_entry(fleet, no_names, figures) for figures in evaluation.uavs]
     ids = [u.id for u in fleet.uavs]
     model = plan.model.to_dict() if plan.model is not None and hasattr(plan.model, "to_dict") else None
     body: dict[str, Any] = {
@@ -276,6 +287,31 @@ def fleet_body(
     if frame.lat_lon_deg is not None:
         body["coordinates"] = [{"lat": float(a), "lon": float(b)} for a, b in frame.lat_lon_deg]
     return body
+
+
+def _uav_entry(fleet: FleetInstance, no_names: GeoFrame, figures: UavFigures) -> dict[str, Any]:
+    """One UAV's entry of the body: its single-UAV response, with its waits and charge starts."""
+    points = [p for p in figures.evaluation.route if p > 0]
+    single = build_response(fleet.uav_instance(figures.index, points), no_names, figures.evaluation, {}, {})
+    for k, trip in enumerate(single["trips"]):
+        trip["wait_s"] = figures.wait_s[k]
+        start = figures.charge_start_s[k]
+        trip["charge_start_s"] = None if math.isnan(start) else start
+    return {
+        "uav": figures.id,
+        "route": single["route"],
+        "trips": single["trips"],
+        "legs": single["legs"],
+        "mission_time_s": single["mission_time_s"],
+        "wait_s": figures.total_wait_s,
+        "finish_s": figures.finish_s,
+        "flight_time_s": single["flight_time_s"],
+        "hover_charge_time_s": single["hover_charge_time_s"],
+        "final_recharge_s": single["final_recharge_s"],
+        "task_hover_time_s": single["task_hover_time_s"],
+        "distance_m": single["distance_m"],
+        "max_trip_distance_m": single["max_trip_distance_m"],
+    }
 
 
 def solve_fleet(request: RouteRequest, planner, budget_ms: float) -> dict[str, Any]:

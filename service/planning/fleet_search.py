@@ -1,0 +1,192 @@
+"""The local search between a fleet's UAVs (PROBLEM.md section 7).
+
+Move a trip to another UAV, swap two trips, split a trip in two for an idle UAV, move one point
+between trips, and fly a trip straight from a UAV's start; first improvement, critical UAV (the
+one finishing last) first; then kicks (random trip moves) and search again, keeping the best
+(iterated local search).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from service.planning.fleet_schedule import Scheduler, State, better
+
+
+class LocalSearch(Scheduler):
+    """A `Scheduler` with the search to a deadline."""
+
+    def search(self, s: State, deadline: float) -> State:
+        best = self.key(s)
+        improved = True
+        while improved and time.perf_counter() < deadline:
+            improved = False
+            _, finish = self.cost(s)
+            order = sorted(range(self.fleet.n_uavs), key=lambda u: -finish[u])
+            for move in (self._moves, self._swaps, self._splits, self._points, self._starts):
+                found = move(s, best, order, deadline)
+                if found is not None:
+                    s, best = found
+                    improved = True
+                    break
+        return s
+
+    def iterated_search(self, s: State, deadline: float, rng: np.random.Generator) -> State:
+        """`search`, then kicks (one or two trips, mostly the critical UAV's, to random UAVs that can
+        fly them) each followed by `search`, to the deadline; the best state found."""
+        best_s = self.search(s, deadline)
+        best_c = self.key(best_s)
+        n_uavs = self.fleet.n_uavs
+        while time.perf_counter() < deadline and n_uavs > 1:
+            t = best_s.copy()
+            _, finish = self.cost(t)
+            critical = max(range(n_uavs), key=lambda u: finish[u])
+            for _ in range(int(rng.integers(1, 3))):
+                src = critical if rng.random() < 0.7 else int(rng.integers(n_uavs))
+                if not t.assign[src]:
+                    continue
+                pos = int(rng.integers(len(t.assign[src])))
+                k = t.assign[src][pos]
+                targets = [u for u in range(n_uavs) if u != src and self.can(u, t.trips[k])]
+                if targets:
+                    t.assign[src].pop(pos)
+                    t.assign[targets[int(rng.integers(len(targets)))]].append(k)
+            t = self.search(t, deadline)
+            c = self.key(t)
+            if better(c, best_c):
+                best_s, best_c = t, c
+        return best_s
+
+    def _try(self, s: State, best, deadline):
+        if time.perf_counter() >= deadline:
+            raise TimeoutError
+        c = self.key(s)
+        return c if better(c, best) else None
+
+    def _moves(self, s, best, order, deadline):
+        try:
+            for a in order:
+                for pos, k in enumerate(s.assign[a]):
+                    for b in reversed(order):
+                        if b == a or not self.can(b, s.trips[k]):
+                            continue
+                        t = s.copy()
+                        t.assign[a].pop(pos)
+                        t.assign[b].append(k)
+                        c = self._try(t, best, deadline)
+                        if c is not None:
+                            return t, c
+                if self.fleet.objective == "makespan":
+                    break  # only the critical UAV's trips move
+        except TimeoutError:
+            return None
+        return None
+
+    def _swaps(self, s, best, order, deadline):
+        try:
+            a = order[0]
+            for pa, ka in enumerate(s.assign[a]):
+                for b in order[1:]:
+                    for pb, kb in enumerate(s.assign[b]):
+                        if not (self.can(b, s.trips[ka]) and self.can(a, s.trips[kb])):
+                            continue
+                        t = s.copy()
+                        t.assign[a][pa], t.assign[b][pb] = kb, ka
+                        c = self._try(t, best, deadline)
+                        if c is not None:
+                            return t, c
+        except TimeoutError:
+            return None
+        return None
+
+    def _insert_at(self, trip: tuple[int, ...], point: int) -> int:
+        """The cheapest position to insert `point` into `trip` (base at both ends)."""
+        xy = self.t.xy
+        nodes = np.array([0, *trip, 0])
+        a, b = xy[nodes[:-1]], xy[nodes[1:]]
+        p = xy[point]
+        delta = np.hypot(*(a - p).T) + np.hypot(*(b - p).T) - np.hypot(*(a - b).T)
+        return int(np.argmin(delta))
+
+    def _points(self, s, best, order, deadline):
+        """Move one point of the critical UAV's trips into another UAV's trip (cheapest position)."""
+        try:
+            a = order[0]
+            for k in s.assign[a]:
+                trip = s.trips[k]
+                if len(trip) < 2:
+                    continue
+                for idx, point in enumerate(trip):
+                    rest = tuple(self.t.orient(list(trip[:idx] + trip[idx + 1 :])))
+                    for b in order[1:]:
+                        for kb in s.assign[b]:
+                            target = s.trips[kb]
+                            pos = self._insert_at(target, point)
+                            grown = tuple(self.t.orient([*target[:pos], point, *target[pos:]]))
+                            if not self.can(b, grown):
+                                continue
+                            t = s.copy()
+                            t.trips[k], t.trips[kb] = rest, grown
+                            c = self._try(t, best, deadline)
+                            if c is not None:
+                                return t, c
+        except TimeoutError:
+            return None
+        return None
+
+    def _splits(self, s, best, order, deadline):
+        try:
+            a = order[0]
+            ids = sorted(s.assign[a], key=lambda k: -self.t.get(a, s.trips[k])[1])
+            for k in ids[:3]:
+                trip = s.trips[k]
+                for cut in range(1, len(trip)):
+                    head, tail = self.t.orient(list(trip[:cut])), self.t.orient(list(trip[cut:]))
+                    for b in order[::-1]:
+                        if not (self.can(a, tuple(head)) and self.can(b, tuple(tail))):
+                            continue
+                        t = s.copy()
+                        t.trips[k] = tuple(head)
+                        t.trips.append(tuple(tail))
+                        t.assign[b].append(len(t.trips) - 1)
+                        c = self._try(t, best, deadline)
+                        if c is not None:
+                            return t, c
+        except TimeoutError:
+            return None
+        return None
+
+    def _starts(self, s, best, order, deadline):
+        try:
+            for u in order:
+                if not self.has_start[u]:
+                    continue
+                current = s.first[u]
+                for v in order:
+                    for pos, k in enumerate(s.assign[v]):
+                        for trip in (s.trips[k], s.trips[k][::-1]):
+                            if not self.can(u, trip, True):
+                                continue
+                            t = s.copy()
+                            t.assign[v].pop(pos)
+                            if current is not None:
+                                t.trips[current] = tuple(self.t.orient(list(t.trips[current])))
+                                t.assign[u].append(current)
+                            t.trips[k] = trip
+                            t.first[u] = k
+                            c = self._try(t, best, deadline)
+                            if c is not None:
+                                return t, c
+                if current is not None:
+                    t = s.copy()
+                    t.trips[current] = tuple(self.t.orient(list(t.trips[current])))
+                    t.first[u] = None
+                    t.assign[u].append(current)
+                    c = self._try(t, best, deadline)
+                    if c is not None:
+                        return t, c
+        except TimeoutError:
+            return None
+        return None
