@@ -45,17 +45,17 @@ def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POI
         raise InstanceError(
             "uavs", "a fleet request (`uavs`) is planned by service.api.fleet, not as one UAV"
         )
-    _check_points(request, max_points)
+    check_points(request, max_points)
     geographic = isinstance(request.base, LatLonPoint)
     if request.start is not None and isinstance(request.start, LatLonStart) != geographic:
         raise InstanceError("start", "the start must use the request's coordinate kind (x/y or lat/lon)")
-    xy, lat_lon, start_xy = _local_positions_m(request)
+    xy, lat_lon, start_xy = local_positions_m(request)
     start = None
     if request.start is not None:
         start = StartState(start_xy, request.start.soc, tuple(request.committed or ()))
     hover_s = [p.hover_s for p in request.points]
     try:
-        uav = uav_from_spec(request)
+        uav = uav_params(request.uav)
         charger = ChargerParams(**request.charger.model_dump())
     except ParameterError as err:
         raise InstanceError(err.field, err.message) from None
@@ -104,7 +104,7 @@ def _check_incumbent(request: RouteRequest, instance: Instance) -> None:
         raise InstanceError("incumbent", f"points listed more than once: {twice[:20]}", twice)
 
 
-def _check_points(request: RouteRequest, max_points: int) -> None:
+def check_points(request: RouteRequest, max_points: int) -> None:
     """One coordinate kind, the point limit, unique ids; raises InstanceError naming the indices."""
     nodes = [request.base, *request.points]
     geographic = isinstance(request.base, LatLonPoint)
@@ -133,7 +133,7 @@ def _check_points(request: RouteRequest, max_points: int) -> None:
         raise InstanceError("points", f"duplicate point ids at indices {dup[:20]}", dup)
 
 
-def _local_positions_m(request: RouteRequest):
+def local_positions_m(request: RouteRequest):
     """(n+1, 2) metres of the base and points, their (n+1, 2) lat/lon for a WGS84 request (else
     None), and the start's position in metres (None without a start)."""
     nodes = [request.base, *request.points]
@@ -163,8 +163,8 @@ def plan_options(request: RouteRequest) -> PlanOptions:
     )
 
 
-def uav_from_spec(request: RouteRequest) -> UavParams:
-    spec = request.uav
+def uav_params(spec) -> UavParams:
+    """The UavParams of a request's `uav` (or a fleet's `uavs[i]`) fields; raises ParameterError."""
     rotor = RotorParams(**{name: getattr(spec, name) for name in ROTOR_FIELDS})
     return UavParams(
         speed_mps=spec.speed_mps,

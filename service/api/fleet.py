@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from service.api.convert import ROTOR_FIELDS, _check_points, _local_positions_m, build_response, plan_options
+from service.api.convert import check_points, local_positions_m, build_response, plan_options, uav_params
 from service.api.errors import ApiError, from_instance_error
 from service.api.planning import PlannerState, request_budget
 from service.api.schemas import LatLonPoint, LatLonStart, RouteRequest
@@ -30,9 +30,8 @@ from service.core.fleet import (
 )
 from service.core.geo import local_m_to_wgs84, wgs84_to_local_m
 from service.core.instance import DEFAULT_MAX_POINTS, InstanceError
-from service.core.physics import ParameterError, RotorParams
+from service.core.physics import ParameterError
 from service.core.start import StartState
-from service.core.uav import UavParams
 from service.formats.fleet import fleet_geojson
 from service.planning import GeoFrame
 from service.planning.fleet import FleetPlan, plan_fleet
@@ -45,9 +44,9 @@ FLEET_RESERVE_MS = (5.0, 0.03)  # kept from the planner beyond a route's respons
 def request_to_fleet(request: RouteRequest, max_points: int) -> tuple[FleetInstance, GeoFrame]:
     """Validate beyond the schema and build the fleet; raises InstanceError (FleetError) naming the field."""
     _check_fleet_fields(request)
-    _check_points(request, max_points)
+    check_points(request, max_points)
     geographic = isinstance(request.base, LatLonPoint)
-    xy, lat_lon, _ = _local_positions_m(request)
+    xy, lat_lon, _ = local_positions_m(request)
     uavs = [_fleet_uav(i, spec, geographic, lat_lon) for i, spec in enumerate(request.uavs or [])]
     try:
         charger = ChargerParams(**request.charger.model_dump())
@@ -89,15 +88,7 @@ def _check_fleet_fields(request: RouteRequest) -> None:
 def _fleet_uav(i: int, spec, geographic: bool, lat_lon) -> FleetUav:
     """`uavs[i]` of the request as a FleetUav (its start in the request's local frame)."""
     try:
-        rotor = RotorParams(**{name: getattr(spec, name) for name in ROTOR_FIELDS})
-        params = UavParams(
-            speed_mps=spec.speed_mps,
-            battery_wh=spec.battery_wh,
-            soc_min=spec.soc_min,
-            rotor=rotor,
-            flight_power_override_w=spec.flight_power_w,
-            hover_power_override_w=spec.hover_power_w,
-        )
+        params = uav_params(spec)
     except ParameterError as err:
         raise FleetError(f"uavs[{i}].{err.field.split('.')[-1]}", err.message, uav_indices=[i]) from None
     start = None
