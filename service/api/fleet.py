@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from service.api.convert import check_points, local_positions_m, build_response, plan_options, uav_params
+from service.api.convert import build_response, check_points, local_positions_m, plan_options, uav_params
 from service.api.errors import ApiError, from_instance_error
 from service.api.planning import PlannerState, request_budget
 from service.api.schemas import LatLonPoint, LatLonStart, RouteRequest
