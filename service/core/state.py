@@ -76,15 +76,16 @@ def advance(
     n_visited: np.ndarray,
     length: np.ndarray,
     hover: np.ndarray | None = None,
+    rows: np.ndarray | None = None,
 ) -> None:
     """Move every rollout to its `selected` node, `step` = d(current, selected) away, in place.
 
     The base recharges to `max_trip`; a point spends `step` (plus `hover`, the task hover of
     each selected node as distance, when given) of the range and, the first time, counts as
     visited; `length` counts the flight only. Column 0 of `unvisited` is left False after a
-    base visit (ignored).
+    base visit (ignored). `rows` is arange(B), if the caller keeps it.
     """
-    rows = np.arange(len(selected))
+    rows = np.arange(len(selected)) if rows is None else rows
     at_base = selected == 0
     n_visited += unvisited[rows, selected] & ~at_base
     unvisited[rows, selected] = False
@@ -125,6 +126,9 @@ class DecodingState:
     # each node's task hover as distance, laid out as `depot_distance` ((1, N+1) or (B, N+1));
     # None: no hovers (the hover-free rule, no extra work)
     hover_m: np.ndarray | None = field(default=None, repr=False)
+    # optional with `distance`: reach(distance, home_cost(...)) of the G problems, (G, N+1, N+1);
+    # `mask` then gathers rows of it instead of adding them up every step (the same numbers)
+    reach_m: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def initial(
@@ -180,9 +184,17 @@ class DecodingState:
         here = self.coords[rows, self.current]
         return np.hypot(*np.moveaxis(self.coords - here[:, None, :], -1, 0))
 
+    def reach_from_current(self) -> np.ndarray:
+        """(B, N+1): d(current, i) + hover_m[i] + d(i, 0), what a move to each node commits."""
+        if self.reach_m is not None:
+            if self.reach_m.shape[0] == 1:
+                return self.reach_m[0, self.current]
+            return self.reach_m[self.group, self.current]
+        return reach(self.distances_from_current(), home_cost(self.depot_distance, self.hover_m))
+
     def mask(self) -> np.ndarray:
         """(B, N+1) bool: True where the node may be chosen next."""
-        reach_m = reach(self.distances_from_current(), home_cost(self.depot_distance, self.hover_m))
+        reach_m = self.reach_from_current()
         return feasible_mask(
             reach_m, self.remaining, self.max_trip, ~self.visited, self.current, self.all_visited
         )

@@ -4,12 +4,27 @@
 encoder/decoder input and output names) before it creates any session, and fails with
 `ModelLoadError` saying what is wrong. Sessions run on the CPU execution provider with
 explicit intra/inter-op thread counts (workers x threads <= cores).
+
+Denormals. The decoder masks a node with -inf before its softmaxes; onnxruntime's (MLAS)
+exponential clamps its argument at about -88.4, so every masked entry becomes a subnormal
+float (~4e-39) that the softmax then sums, scales and multiplies into the glimpse. On x86
+each subnormal operand or result takes a microcode assist: at 64 rollouts of 101 nodes a
+step costs 3x what it costs with no node masked. A `Stepper` therefore runs each decoder
+call with flush-to-zero / denormals-are-zero set in the calling thread's MXCSR, and restores
+the thread's floating-point environment right after (`DenormalFlush`; x86-64 glibc, checked
+once at first use; elsewhere, or with `flush_denormals=False`, calls run as they are). The
+log-probs do not change: the flushed terms are below half an ulp of every sum they enter
+(the softmax sums hold exp(0) = 1), and tests/test_decoding_fast_paths.py checks them bit for bit.
 """
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
+import platform
+import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -143,15 +158,30 @@ def verify_manifest(model_dir: Path, manifest: dict[str, Any]) -> dict[str, str]
 class OnnxPolicy:
     """encode() once per instance batch, then step() once per decoding step."""
 
-    def __init__(self, model_dir: Path, manifest: dict[str, Any], digests: dict[str, str], encoder, decoder):
+    def __init__(
+        self,
+        model_dir: Path,
+        manifest: dict[str, Any],
+        digests: dict[str, str],
+        encoder,
+        decoder,
+        flush_denormals: bool = True,
+    ):
         self.model_dir = model_dir
         self.manifest = manifest
         self.digests = digests
         self._encoder = encoder
         self._decoder = decoder
+        self.flush_denormals = flush_denormals  # steppers run the decoder with FTZ/DAZ (module doc)
 
     @classmethod
-    def load(cls, model_dir: str | Path, threads: int = 1, inter_op_threads: int = 1) -> OnnxPolicy:
+    def load(
+        cls,
+        model_dir: str | Path,
+        threads: int = 1,
+        inter_op_threads: int = 1,
+        flush_denormals: bool = True,
+    ) -> OnnxPolicy:
         """Verify the manifest and its files, then create both sessions; raises ModelLoadError."""
         try:
             import onnxruntime as ort
@@ -184,7 +214,7 @@ class OnnxPolicy:
         encoder, decoder = session("encoder"), session("decoder")
         _check_names(encoder, ["coords", "range_norm"], list(CACHE_NAMES), "encoder")
         _check_names(decoder, [*CACHE_NAMES, *STEP_NAMES], ["log_probs"], "decoder")
-        return cls(directory, manifest, digests, encoder, decoder)
+        return cls(directory, manifest, digests, encoder, decoder, flush_denormals)
 
     @property
     def name(self) -> str:
@@ -294,16 +324,96 @@ class OnnxPolicy:
 
     def stepper(self, cache: EncoderCache, rollouts: int) -> Stepper:
         """A decoder step for a fixed (Bc, R) with pre-bound buffers (no per-step binding)."""
-        return Stepper(self._decoder, cache, rollouts)
+        flush = DenormalFlush.for_this_thread() if self.flush_denormals else None
+        return Stepper(self._decoder, cache, rollouts, flush)
+
+
+class DenormalFlush:
+    """Flush-to-zero and denormals-are-zero (MXCSR bits 15 and 6) around a call, in one thread.
+
+    Through the C library's fegetenv/fesetenv (x86-64 glibc: fenv_t is the 28-byte x87
+    environment followed by the 32-bit MXCSR). `for_this_thread` captures the calling thread's
+    environment; `wrap(fn)` runs fn with the flags set and always restores that environment
+    (captured again when called from another thread). None where unsupported: not x86-64
+    Linux, no libm, or the one-time check (a subnormal product flushed, then not) failed.
+    """
+
+    MXCSR_WORD = 7  # fenv_t as 8 uint32: the MXCSR is the last one
+    FTZ_DAZ = 0x8040
+    _functions: tuple | None = None
+    _probed = False
+    _lock = threading.Lock()
+
+    def __init__(self, get_env, set_env):
+        self._get, self._set = get_env, set_env
+        self._thread = threading.get_ident()
+        self._saved, self._flushed = self._capture()
+
+    @classmethod
+    def for_this_thread(cls) -> DenormalFlush | None:
+        functions = cls._load()
+        return None if functions is None else cls(*functions)
+
+    def _capture(self):
+        saved = (ctypes.c_uint32 * 8)()
+        if self._get(saved) != 0:
+            raise OSError("fegetenv failed")
+        flushed = (ctypes.c_uint32 * 8)(*saved)
+        flushed[self.MXCSR_WORD] |= self.FTZ_DAZ
+        return saved, flushed
+
+    def wrap(self, fn):
+        set_env, ident = self._set, threading.get_ident
+
+        def flushed_call():
+            if ident() == self._thread:
+                saved, flushed = self._saved, self._flushed
+            else:  # pragma: no cover - steppers are made and used by one decode, in one thread
+                saved, flushed = self._capture()
+            set_env(flushed)
+            try:
+                return fn()
+            finally:
+                set_env(saved)
+
+        return flushed_call
+
+    @classmethod
+    def _load(cls):
+        with cls._lock:
+            if not cls._probed:
+                cls._probed = True
+                cls._functions = cls._probe()
+        return cls._functions
+
+    @classmethod
+    def _probe(cls):
+        if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
+            return None
+        try:
+            libm = ctypes.PyDLL("libm.so.6")
+            get_env, set_env = libm.fegetenv, libm.fesetenv
+        except (OSError, AttributeError):
+            return None
+        try:
+            probe = cls(get_env, set_env)
+        except OSError:
+            return None
+        tiny = np.array([1e-39], dtype=np.float32)  # a subnormal float32
+        one = np.float32(1.0)
+        flushed = probe.wrap(lambda: float((tiny * one)[0]))()
+        restored = float((tiny * one)[0])
+        return (get_env, set_env) if flushed == 0.0 and restored != 0.0 else None
 
 
 class Stepper:
     """One decoder step on pre-bound input/output buffers: the loop only copies the state in.
 
-    The returned log-probs array is reused by the next call; consume it first.
+    The returned log-probs array is reused by the next call; consume it first. With a
+    `DenormalFlush` each call runs with subnormals flushed (module doc; the same log-probs).
     """
 
-    def __init__(self, session, cache: EncoderCache, rollouts: int):
+    def __init__(self, session, cache: EncoderCache, rollouts: int, flush: DenormalFlush | None = None):
         import onnxruntime as ort
 
         batch, nodes = cache.batch_size, cache.n_nodes
@@ -329,6 +439,9 @@ class Stepper:
             self._run = lambda: raw_session.run_with_iobinding(raw_binding, None)
         else:  # pragma: no cover - other onnxruntime versions
             self._run = lambda: session.run_with_iobinding(self._binding)
+        self.flushed = flush is not None
+        if flush is not None:
+            self._run = flush.wrap(self._run)
 
     def __call__(self, last_node, remaining, mask) -> np.ndarray:
         """log-probs (Bc, R, N+1) for flat or shaped (Bc*R[, N+1]) state arrays."""

@@ -20,6 +20,7 @@ import numpy as np
 
 from service.core.features import normalise_coords, symmetric_transforms
 from service.core.instance import Instance
+from service.core.state import home_cost, reach
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,9 +76,17 @@ class RoutingBatch:
 
     @cached_property
     def distance_m(self) -> np.ndarray:
-        """(G, N+1, N+1) distances; [g, i, j] computed as DecodingState.distances_from_current does."""
-        diff = self.coords_m[:, None, :, :] - self.coords_m[:, :, None, :]
-        return np.hypot(diff[..., 0], diff[..., 1])
+        """(G, N+1, N+1) distances; [g, i, j] computed as DecodingState.distances_from_current does
+        (the same subtractions and hypot, on contiguous coordinate columns)."""
+        x, y = (np.ascontiguousarray(self.coords_m[:, :, k]) for k in (0, 1))
+        return np.hypot(x[:, None, :] - x[:, :, None], y[:, None, :] - y[:, :, None])
+
+    @cached_property
+    def reach_m(self) -> np.ndarray:
+        """(G, N+1, N+1): [g, i, j] = d(i, j) + hover_m[j] + d(j, 0), what a move from i to j
+        commits (`service.core.state.reach`, the same additions as a step's), computed once."""
+        distance = self.distance_m
+        return reach(distance, home_cost(distance[:, 0, :], self.hover_m)[:, None, :])
 
     @cached_property
     def hover_m(self) -> np.ndarray | None:

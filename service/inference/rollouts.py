@@ -6,12 +6,18 @@ into the decoder's bound input; `single_greedy` is its latency-critical special 
 greedy rollout on Python scalars). Both apply the rules of `service.core.state`
 (`feasible_mask`, `advance`, `advance_one`). `Clock` stops a loop before a step that would
 cross the deadline; `salvage` completes partial rollouts with the nearest feasible point.
+
+Per step (docs/decoding-profile.md): a mask gathers each rollout's row of the batch's
+precomputed reach matrix into a reused buffer, `first_moves` tells forced steps without
+counting every row, a move reads its step from the flat distance matrix, and sampling sums
+its cdf down the columns when the rollouts outnumber the nodes; every one the same
+arithmetic as the plain formulation (tests/test_decoding_fast_paths.py).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,10 +33,12 @@ __all__ = [
     "Run",
     "complete_nearest",
     "count_moves",
+    "first_moves",
     "forced",
     "greedy_choice",
     "initial_state",
     "most_advanced_rows",
+    "column_cdf",
     "run_rollouts",
     "salvage",
     "sampling_choice",
@@ -42,8 +50,8 @@ NO_MOVE = "a rollout has no feasible move (a point is at the very edge of the ra
 
 def initial_state(batch: RoutingBatch, group_of_row: np.ndarray) -> DecodingState:
     """Every rollout (row g of `group_of_row`: a problem of the batch) at the base with a full
-    range, dummy nodes already visited; distances from the batch's precomputed matrices, task
-    hovers from the batch (none without hover times)."""
+    range, dummy nodes already visited; distances and reaches from the batch's precomputed
+    matrices, task hovers from the batch (none without hover times)."""
     group_of_row = np.asarray(group_of_row, dtype=np.int64)
     rows = len(group_of_row)
     depot = batch.distance_m[:, 0, :]
@@ -64,20 +72,31 @@ def initial_state(batch: RoutingBatch, group_of_row: np.ndarray) -> DecodingStat
         distance=batch.distance_m,
         group=group_of_row,
         hover_m=hover,
+        reach_m=batch.reach_m,
     )
 
 
 def forced(mask: np.ndarray) -> bool:
     """True when every rollout has exactly one feasible move; raises when some has none."""
-    if len(mask) == 1:
-        moves_one = int(np.add.reduce(mask[0], dtype=np.int64))
-        if moves_one == 0:
-            raise DecodingError(NO_MOVE)
-        return moves_one == 1
-    moves = np.add.reduce(mask, axis=1, dtype=np.int64)  # ufuncs directly: this runs every step
-    if np.minimum.reduce(moves) == 0:
+    return first_moves(mask)[0]
+
+
+def first_moves(mask: np.ndarray, offsets: np.ndarray | None = None) -> tuple[bool, np.ndarray]:
+    """(`forced(mask)`, each rollout's first feasible node): the latter is every move when forced.
+
+    Without counting every row: a row with no move has False at its first index; the moves
+    are forced when, with each row's first feasible node cleared, nothing is left (the mask is
+    restored before returning). `offsets` = arange(B) * (N+1), if the caller keeps it.
+    """
+    first = mask.argmax(axis=1)
+    flat = mask.reshape(-1)  # a view for the C-contiguous masks of the engine
+    at = (np.arange(len(mask)) * mask.shape[1] if offsets is None else offsets) + first
+    if not flat[at].all():
         raise DecodingError(NO_MOVE)
-    return bool(np.maximum.reduce(moves) == 1)
+    flat[at] = False
+    others = flat.any()
+    flat[at] = True
+    return not others, first
 
 
 def count_moves(mask: np.ndarray) -> np.ndarray:
@@ -92,8 +111,10 @@ class Rollouts:
     """The per-step hot path: DecodingState's rules on arrays updated in place.
 
     Keeps `unvisited` (column 0 unused: the base's mask entry is always set explicitly) and
-    writes masks into a caller's buffer (the decoder's bound input). `state` gives an
-    immutable DecodingState snapshot (for completion, scoring, tests).
+    writes masks into a caller's buffer (the decoder's bound input). With the state's `reach_m`
+    a mask gathers one precomputed row per rollout, and a move reads its step from the flat
+    distance matrix (the same numbers as DecodingState's). `state` gives an immutable
+    DecodingState snapshot (for completion, scoring, tests).
     """
 
     def __init__(self, state: DecodingState):
@@ -104,9 +125,16 @@ class Rollouts:
         self.depot = state.depot_distance
         self.hover = state.hover_m  # (1, N+1) or (B, N+1); None without hovers
         self.home = home_cost(self.depot, self.hover)
+        self.reach_m = state.reach_m
         self.max_trip = state.max_trip
         self.points = state.n_points
         self.rows = np.arange(state.batch_size)
+        self.nodes = state.visited.shape[1]
+        self.offsets = self.rows * self.nodes  # row r's cells of a flat (B, N+1) array
+        # row of the flat (G * (N+1), N+1) matrices where each rollout's problem starts
+        self.base_row = 0 if self.shared else self.group * self.nodes
+        self._flat_distance = np.ascontiguousarray(self.distance).reshape(-1)
+        self._flat_reach = None if self.reach_m is None else self.reach_m.reshape(-1, self.nodes)
         self.current = state.current.copy()
         self.remaining = state.remaining.copy()
         self.unvisited = ~state.visited
@@ -129,28 +157,35 @@ class Rollouts:
         return not np.logical_or.reduce(self.current) and np.minimum.reduce(self.n_visited) >= self.points
 
     def mask(self, out: np.ndarray | None = None) -> np.ndarray:
-        reach_m = reach(self.distances_from_current(), self.home, out=self._reach)
+        if self._flat_reach is not None:  # (mode "clip": no bounds buffering; the rows exist)
+            reach_m = self._flat_reach.take(
+                self.base_row + self.current, axis=0, out=self._reach, mode="clip"
+            )
+        else:
+            reach_m = reach(self.distances_from_current(), self.home, out=self._reach)
         all_visited = self.n_visited >= self.points
         return feasible_mask(
             reach_m, self.remaining, self.max_trip, self.unvisited, self.current, all_visited, out
         )
 
     def update(self, selected: np.ndarray) -> None:
+        # d(current, selected) of each rollout: distance[group, current, selected], flat
+        step = self._flat_distance.take((self.base_row + self.current) * self.nodes + selected)
         if len(self.rows) == 1:  # one rollout: scalar updates, the same arithmetic
             node = int(selected[0])
-            step = self.distances_from_current()[0, node]
             hover = 0.0 if self.hover is None else self.hover[0, node]
             self.remaining[0], newly = advance_one(
-                node, step, self.remaining[0], self.max_trip[0], self.unvisited[0], hover
+                node, step[0], self.remaining[0], self.max_trip[0], self.unvisited[0], hover
             )
             self.n_visited[0] += newly
-            self.length[0] += step
+            self.length[0] += step[0]
         else:
-            step = self.distances_from_current()[self.rows, selected]
             hover = None
             if self.hover is not None:
                 hover = (
-                    self.hover[0, selected] if self.hover.shape[0] == 1 else self.hover[self.rows, selected]
+                    self.hover[0, selected]
+                    if self.hover.shape[0] == 1
+                    else self.hover.reshape(-1)[self.offsets + selected]
                 )
             advance(
                 selected,
@@ -161,8 +196,30 @@ class Rollouts:
                 self.n_visited,
                 self.length,
                 hover,
+                self.rows,
             )
         self.current = selected
+        self._dist = None
+
+    def take(self, index: np.ndarray) -> None:
+        """Keep the rows `index`, in that order (repeats allowed): `DecodingState.take` in place."""
+        self.current = self.current[index]
+        self.remaining = self.remaining[index]
+        self.unvisited = self.unvisited[index]
+        self.n_visited = self.n_visited[index]
+        self.length = self.length[index]
+        self.max_trip = self.max_trip[index]
+        self.group = self.group[index]
+        if self.depot.shape[0] > 1:
+            self.depot, self.home = self.depot[index], self.home[index]
+        if self.hover is not None and self.hover.shape[0] > 1:
+            self.hover = self.hover[index]
+        if not self.shared:
+            self.base_row = self.group * self.nodes
+        if len(index) != len(self.rows):
+            self.rows = np.arange(len(index))
+            self.offsets = self.rows * self.nodes
+            self._reach = np.empty(self.unvisited.shape)
         self._dist = None
 
     @property
@@ -181,6 +238,7 @@ class Rollouts:
             distance=self.distance,
             group=self.group,
             hover_m=self.hover,
+            reach_m=self.reach_m,
         )
 
 
@@ -191,8 +249,11 @@ class Run:
     state: DecodingState
     steps: list[np.ndarray]
     group_of_row: np.ndarray
+    array: np.ndarray | None = field(default=None, repr=False)  # steps_array(), when known
 
     def steps_array(self) -> np.ndarray:
+        if self.array is not None:
+            return self.array
         if not self.steps:
             return np.zeros((self.state.batch_size, 0), dtype=np.int64)
         return np.stack(self.steps, axis=1)
@@ -241,17 +302,20 @@ def run_rollouts(
     done = True
     mask = stepper.mask.reshape(rows, nodes)  # masks are written straight into the decoder's input
     last_node, remaining = stepper.last_node.reshape(rows), stepper.remaining.reshape(rows)
+    log_probs = stepper.log_probs.reshape(rows, nodes)  # the decoder's bound output
     while not live.finished_all():
         if not clock.may_step():
             done = False
             break
         live.mask(out=mask)
-        if forced(mask):  # every rollout has one move: no need to ask the policy
-            selected = mask.argmax(axis=1)
+        only, first = first_moves(mask, live.offsets)
+        if only:  # every rollout has one move: no need to ask the policy
+            selected = first
         else:
-            last_node[:] = live.current
+            np.copyto(last_node, live.current)
             np.multiply(live.remaining, inv_scale, out=remaining, casting="same_kind")
-            selected = choose(stepper.run().reshape(rows, nodes), mask)
+            stepper.run()
+            selected = choose(log_probs, mask)
         live.update(selected)
         steps.append(selected)
     return Run(live.state, steps, group_of_row), done
@@ -264,7 +328,8 @@ def single_greedy(context: DecodeContext, cache: EncoderCache, deadline: float) 
     """
     start = initial_state(context.batch, np.zeros(1, dtype=np.int64))
     steps, state, done = _greedy_walk(context, cache, start, deadline)
-    return Run(state, list(np.asarray(steps, dtype=np.int64).reshape(-1, 1)), start.group), done
+    array = np.asarray(steps, dtype=np.int64).reshape(1, -1)
+    return Run(state, list(array.T), start.group, array), done
 
 
 def _greedy_walk(
@@ -272,10 +337,9 @@ def _greedy_walk(
 ) -> tuple[list[int], DecodingState, bool]:
     """`single_greedy`'s loop on local variables: the chosen nodes, the end state, finished."""
     distance = context.batch.distance_m[0]
-    hover = None if start.hover_m is None else start.hover_m[0]
-    # [i, j]: d(i, j) + hover_m[j] + d(j, 0), the same additions as a batched step's
-    reach_from = reach(distance, home_cost(distance[0], hover))
-    hover_of = [0.0] * len(distance) if hover is None else hover.tolist()
+    # [i, j]: d(i, j) + hover_m[j] + d(j, 0), the same numbers as a batched step's
+    reach_from = context.batch.reach_m[0]
+    hover_of = [0.0] * len(distance) if start.hover_m is None else start.hover_m[0].tolist()
     unvisited = ~start.visited[0]
     max_trip = float(start.max_trip[0])
     points = start.n_points
@@ -288,14 +352,18 @@ def _greedy_walk(
         stepper.remaining.reshape(-1),
     )
     steps: list[int] = []
-    clock = Clock(deadline)
     done = True
+    # `Clock.may_step` inline: stop before a step predicted to end past the deadline, or cancelled
+    clock, count_nonzero, run = time.perf_counter, np.count_nonzero, stepper.run
+    last = clock()
     while current != 0 or n_visited < points:
-        if not clock.may_step():
+        now = clock()
+        if now + (now - last) > deadline or cancelled():
             done = False
             break
+        last = now
         feasible_mask(reach_from[current], remaining, max_trip, unvisited, current, n_visited >= points, mask)
-        moves = np.count_nonzero(mask)
+        moves = count_nonzero(mask)
         if moves == 0:
             raise DecodingError(NO_MOVE)
         if moves == 1:
@@ -303,7 +371,7 @@ def _greedy_walk(
         else:
             last_node[0] = current
             remaining_in[0] = remaining * inv_scale
-            node = int(stepper.run().argmax())
+            node = int(run().argmax())
         step = float(distance[current, node])
         remaining, newly = advance_one(node, step, remaining, max_trip, unvisited, hover_of[node])
         n_visited += newly
@@ -333,18 +401,53 @@ def greedy_choice(log_probs: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 def sampling_choice(rng: np.random.Generator):
-    """Inverse-CDF sampling from each row's distribution; never picks a masked node."""
+    """Inverse-CDF sampling from each row's distribution; never picks a masked node.
+
+    Row r takes the number of its cdf entries <= u_r, at most N (cdf: the float64 running sums
+    of the float32 probabilities, left to right; u_r uniform below the row's total). With more
+    rows than nodes the sums run down the columns of the transposed probabilities instead, one
+    vectorised add per node (`column_cdf`; numpy's cumsum costs about 1 us per row): the same
+    additions in the same order, so the same picks.
+    """
+
+    buffers: dict = {}  # per shape: the column sums and comparisons of the wide case, reused
 
     def choose(log_probs: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        cdf = np.cumsum(np.exp(log_probs), axis=1, dtype=np.float64)
-        u = rng.random(len(cdf)) * cdf[:, -1]
-        selected = np.minimum((cdf <= u[:, None]).sum(axis=1), cdf.shape[1] - 1)
-        bad = ~mask[np.arange(len(selected)), selected]
+        rows, nodes = log_probs.shape
+        if rows > nodes:
+            if buffers.get("shape") != (rows, nodes):
+                buffers.update(
+                    shape=(rows, nodes), cdf=np.empty((nodes, rows)), below=np.empty((nodes, rows), bool)
+                )
+            cdf_t = column_cdf(np.exp(log_probs), out=buffers["cdf"])  # cdf_t[k, r] = cdf[r, k]
+            u = rng.random(rows) * cdf_t[-1]
+            below = np.less_equal(cdf_t, u, out=buffers["below"])
+            # the count of entries <= u per row: bytes summed down the columns
+            wide = np.uint16 if nodes < 2**16 else np.int64
+            count = np.add.reduce(below.view(np.uint8), axis=0, dtype=wide).astype(np.int64)
+            selected = np.minimum(count, nodes - 1)
+        else:
+            cdf = np.cumsum(np.exp(log_probs), axis=1, dtype=np.float64)
+            u = rng.random(rows) * cdf[:, -1]
+            selected = np.minimum((cdf <= u[:, None]).sum(axis=1), nodes - 1)
+        bad = ~mask[np.arange(rows), selected]
         if bad.any():
             selected[bad] = log_probs[bad].argmax(axis=1)
         return selected
 
     return choose
+
+
+def column_cdf(values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """`np.cumsum(values, axis=1, dtype=np.float64).T` (C-contiguous; into `out` if given): the
+    same sums, in the same order, one vectorised add per column over every row at once."""
+    out = np.empty(values.shape[::-1]) if out is None else out
+    np.copyto(out, values.T)  # float32 -> float64 is exact
+    add, previous = np.add, out[0]
+    for column in out[1:]:
+        add(previous, column, out=column)
+        previous = column
+    return out
 
 
 def complete_nearest(state: DecodingState) -> list[np.ndarray]:

@@ -13,11 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from service.core.state import DecodingState
 from service.inference.contract import NO_DEADLINE, DecodeContext, Decoded, DecodingError, DecodingStrategy
 from service.inference.rollouts import (
     Clock,
+    Rollouts,
     Run,
-    forced,
+    first_moves,
     greedy_choice,
     initial_state,
     most_advanced_rows,
@@ -151,7 +153,7 @@ class BeamSearch:
         beam = _Beam(context, self.beam_width)
         clock = Clock(deadline)
         done = True
-        while not beam.state.finished.all():
+        while not beam.finished():
             if not clock.may_step():
                 done = False
                 break
@@ -161,9 +163,9 @@ class BeamSearch:
 
 
 class _Beam:
-    """A beam search between steps: G problems x `beams` partial routes (DecodingState rows
-    g * beams + b), their log-probability scores (G, beams), and per step the parent row and
-    node of every beam (for `backtrack`)."""
+    """A beam search between steps: G problems x `beams` partial routes (rows g * beams + b of
+    the in-place `Rollouts`), their log-probability scores (G, beams), and per step the parent
+    row and node of every beam (for `backtrack`). Masks go straight into the decoder's input."""
 
     def __init__(self, context: DecodeContext, width: int):
         self.context, self.batch, self.width = context, context.batch, width
@@ -171,36 +173,49 @@ class _Beam:
         self.cache = context.cache(1)
         self.beams = 1
         self.group_of_row = np.arange(self.groups)
-        self.state = initial_state(self.batch, self.group_of_row)
+        self.live = Rollouts(initial_state(self.batch, self.group_of_row))
         self.parents: list[np.ndarray] = []  # per step: the row each beam came from
         self.nodes: list[np.ndarray] = []
         self.score = np.zeros((self.groups, 1))
         self.stepper = context.policy.stepper(self.cache, self.beams)
 
+    @property
+    def state(self) -> DecodingState:
+        return self.live.state
+
+    def finished(self) -> bool:
+        return self.live.finished_all()
+
     def step(self) -> None:
-        mask = self.state.mask()
-        if forced(mask):  # one move per beam: scores unchanged
-            node = mask.argmax(axis=1)
-            self.state = self.state.update(node)
-            self.parents.append(np.arange(len(node)))
-            self.nodes.append(node)
+        live, stepper = self.live, self.stepper
+        rows, nodes = len(live.rows), self.batch.n_nodes
+        mask = stepper.mask.reshape(rows, nodes)
+        live.mask(out=mask)
+        only, first = first_moves(mask, live.offsets)
+        if only:  # one move per beam: scores unchanged
+            live.update(first)
+            self.parents.append(np.arange(rows))
+            self.nodes.append(first)
             return
         inv_scale = 1.0 / self.batch.scale_m[self.group_of_row]
-        log_probs = self.stepper(self.state.current, self.state.remaining * inv_scale, mask)
-        parent, node = self._rank(log_probs)
-        rows = (parent + np.arange(self.groups)[:, None] * self.beams).ravel()
-        self.state = self.state.take(rows).update(node.ravel())
-        self.parents.append(rows)
+        np.copyto(stepper.last_node.reshape(rows), live.current)
+        np.multiply(live.remaining, inv_scale, out=stepper.remaining.reshape(rows), casting="same_kind")
+        parent, node = self._rank(stepper.run())
+        chosen = (parent + np.arange(self.groups)[:, None] * self.beams).ravel()
+        live.take(chosen)
+        live.update(node.ravel())
+        self.parents.append(chosen)
         self.nodes.append(node.ravel())
         width = node.shape[1]
-        self.group_of_row = np.repeat(np.arange(self.groups), width)
         if width != self.beams:
+            self.group_of_row = np.repeat(np.arange(self.groups), width)
             self.beams = width
             self.stepper = self.context.policy.stepper(self.cache, width)
 
     def _rank(self, log_probs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The surviving (parent, node) pairs (G, width) by score; updates `score`."""
         groups, nodes = self.groups, self.batch.n_nodes
+        g = np.arange(groups)[:, None]
         flat_logp = log_probs.reshape(groups, self.beams * nodes)
         # with one parent the step's log-probs alone rank the moves (width 1 == greedy)
         flat = flat_logp if self.beams == 1 else (self.score[:, :, None] + log_probs).reshape(groups, -1)
@@ -209,28 +224,29 @@ class _Beam:
             pick = flat.argmax(axis=1)[:, None]
         else:
             pick = np.argpartition(-flat, width - 1, axis=1)[:, :width]
-        ranked = np.take_along_axis(flat, pick, axis=1)
+        ranked = flat[g, pick]
         dead = ~np.isfinite(ranked)
         if dead.any():  # fewer feasible moves than beams in some problem: copy its best move
-            top = np.take_along_axis(pick, np.argmax(ranked, axis=1)[:, None], axis=1)
+            top = pick[g, np.argmax(ranked, axis=1)[:, None]]
             pick = np.where(dead, top, pick)
         parent, node = np.divmod(pick, nodes)
-        step_logp = np.take_along_axis(flat_logp, pick, axis=1).astype(np.float64)
-        self.score = np.where(dead, -np.inf, np.take_along_axis(self.score, parent, axis=1) + step_logp)
+        step_logp = flat_logp[g, pick].astype(np.float64)
+        self.score = np.where(dead, -np.inf, self.score[g, parent] + step_logp)
         return parent, node
 
     def result(self) -> tuple[Best, Run | None]:
         """The best finished beam per problem; where none finished, the best-scored one salvaged."""
         batch, groups = self.batch, self.groups
+        state = self.state
         best = Best(groups)
-        finished = np.flatnonzero(self.state.finished)
+        finished = np.flatnonzero(state.finished)
         if len(finished):
             best.offer(batch, self.group_of_row[finished], backtrack(self.parents, self.nodes, finished))
         run = None
         if not best.complete:
             rows = np.argmax(self.score, axis=1) + np.arange(groups) * self.beams
-            all_rows = np.arange(self.state.batch_size)
-            run = Run(self.state, list(backtrack(self.parents, self.nodes, all_rows).T), self.group_of_row)
+            all_rows = np.arange(state.batch_size)
+            run = Run(state, list(backtrack(self.parents, self.nodes, all_rows).T), self.group_of_row)
             best.offer(batch, self.group_of_row[rows], salvage(run, rows))
         return best, run
 
