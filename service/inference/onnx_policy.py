@@ -19,64 +19,46 @@ log-probs do not change: the flushed terms are below half an ulp of every sum th
 
 from __future__ import annotations
 
-import ctypes
 import hashlib
-import json
-import platform
-import sys
-import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from service.checksum import sha256_file
+from service.inference.denormals import DenormalFlush
+from service.inference.manifest import (
+    DEFAULT_TRAINED_ON,
+    ModelLoadError,
+    StartGap,
+    _read_manifest,
+    _span_distance,
+    gap_at_nearest_size,
+    held_out_start_gap,
+    verify_manifest,
+)
+
+__all__ = [
+    "CACHE_NAMES",
+    "DEFAULT_TRAINED_ON",
+    "PROVIDER",
+    "STEP_NAMES",
+    "DenormalFlush",
+    "EncoderCache",
+    "ModelLoadError",
+    "OnnxPolicy",
+    "StartGap",
+    "Stepper",
+    "_read_manifest",
+    "_span_distance",
+    "gap_at_nearest_size",
+    "held_out_start_gap",
+    "verify_manifest",
+]
 
 CACHE_NAMES = ("node_embeddings", "glimpse_key", "glimpse_val", "logit_key", "graph_context")
 STEP_NAMES = ("range_norm", "last_node", "remaining_range", "mask")
 PROVIDER = "CPUExecutionProvider"
-
-# What the policy was trained on when the manifest does not say (`trained_on`).
-DEFAULT_TRAINED_ON = {"n_min": 10, "n_max": 200, "range_norm_min": 2.0, "range_norm_max": 30.0}
-
-
-@dataclass(frozen=True)
-class StartGap:
-    """A recorded gap of the policy to Clarke-Wright (%) and which figure of the manifest it is."""
-
-    gap_pct: float
-    source: str
-
-
-def gap_at_nearest_size(
-    figures: dict, n_points: int, strategy: str | None = None
-) -> tuple[float, int] | None:
-    """(gap, size) from per-size figures (`greedy_gap_n20`, `multistart_gap_n50`, ...) at the
-    size nearest n_points (ties: the smaller size): the better of greedy and multistart, or
-    only `strategy`'s. None when there are no per-size figures."""
-    by_size: dict[int, float] = {}
-    prefixes = ("greedy_gap_n", "multistart_gap_n") if strategy is None else (f"{strategy}_gap_n",)
-    for key, value in figures.items():
-        for prefix in prefixes:
-            if key.startswith(prefix) and isinstance(value, (int, float)):
-                size = int(key[len(prefix) :])
-                by_size[size] = min(by_size.get(size, float("inf")), float(value))
-    if not by_size:
-        return None
-    nearest = min(by_size, key=lambda size: (abs(size - n_points), size))
-    return by_size[nearest], nearest
-
-
-def _span_distance(held_out_set: dict, range_norm: float) -> tuple[float, float]:
-    """Sort key: (how far log R/s lies outside the set's span, the span's width in log R/s)."""
-    low, high = np.log(held_out_set["range_norm_min"]), np.log(held_out_set["range_norm_max"])
-    r = np.log(max(range_norm, 1e-300))
-    return max(low - r, r - high, 0.0), high - low
-
-
-class ModelLoadError(RuntimeError):
-    """The model directory cannot be served: missing file, checksum mismatch, wrong interface."""
 
 
 @dataclass(frozen=True)
@@ -111,48 +93,6 @@ class EncoderCache:
     @staticmethod
     def _fields() -> tuple[str, ...]:
         return (*CACHE_NAMES, "range_norm")
-
-
-def _read_manifest(model_dir: Path) -> tuple[Path, dict[str, Any]]:
-    """The manifest of `model_dir`, or of `model_dir/policy` when the parent is given."""
-    for directory in (model_dir, model_dir / "policy"):
-        path = directory / "manifest.json"
-        if path.is_file():
-            try:
-                return directory, json.loads(path.read_text(encoding="utf-8"))
-            except (OSError, json.JSONDecodeError) as err:
-                raise ModelLoadError(f"cannot read {path}: {err}") from None
-    raise ModelLoadError(f"no manifest.json in {model_dir} (nor in {model_dir / 'policy'})")
-
-
-def verify_manifest(model_dir: Path, manifest: dict[str, Any]) -> dict[str, str]:
-    """Every file the manifest lists exists and has its sha256; returns {file: sha256}."""
-    files = manifest.get("files")
-    if not isinstance(files, dict) or not files:
-        raise ModelLoadError(f"{model_dir / 'manifest.json'} lists no files with their sha256")
-    digests: dict[str, str] = {}
-    problems: list[str] = []
-    for name, entry in files.items():
-        expected = entry.get("sha256") if isinstance(entry, dict) else None
-        path = model_dir / name
-        if not expected:
-            problems.append(f"{name}: no sha256 in the manifest")
-        elif not path.is_file():
-            problems.append(f"{name}: missing")
-        else:
-            actual = sha256_file(path)
-            if actual != expected:
-                problems.append(f"{name}: sha256 {actual} does not match the manifest's {expected}")
-            digests[name] = actual
-    for part in ("encoder", "decoder"):
-        file = (manifest.get(part) or {}).get("file")
-        if not file:
-            problems.append(f"the manifest names no {part} file")
-        elif file not in files:
-            problems.append(f"the {part} file {file} has no sha256 in the manifest")
-    if problems:
-        raise ModelLoadError(f"model in {model_dir} failed verification: " + "; ".join(problems))
-    return digests
 
 
 class OnnxPolicy:
@@ -269,20 +209,9 @@ class OnnxPolicy:
         `files_sha256` are the manifest's files): the narrowest set whose instances' R/s span
         holds `range_norm` (else the set whose span is nearest in log R/s), at its size
         nearest n_points. Without them, the run's validation figures at the nearest size."""
-        held_out = self.manifest.get("held_out") or {}
-        files_sha256 = {
-            name: entry.get("sha256") for name, entry in (self.manifest.get("files") or {}).items()
-        }
-        if held_out.get("files_sha256") != files_sha256:
-            held_out = {}  # recorded for other files (or without saying which): not evidence
-        sets = [s for s in held_out.get("sets", []) if s.get("figures")]
-        if sets:
-            chosen = min(sets, key=lambda s: _span_distance(s, range_norm))
-            found = gap_at_nearest_size(chosen["figures"], n_points, strategy)
-            if found is not None:
-                gap, size = found
-                span = f"R/s {chosen['range_norm_min']:.2f}-{chosen['range_norm_max']:.2f}"
-                return StartGap(gap, f"held-out set `{chosen['name']}` ({span}) at n = {size}")
+        found = held_out_start_gap(self.manifest, n_points, range_norm, strategy)
+        if found is not None:
+            return found
         gap = self.validation_gap_cw_pct_at(n_points, strategy)
         if gap is None:
             return None
@@ -326,84 +255,6 @@ class OnnxPolicy:
         """A decoder step for a fixed (Bc, R) with pre-bound buffers (no per-step binding)."""
         flush = DenormalFlush.for_this_thread() if self.flush_denormals else None
         return Stepper(self._decoder, cache, rollouts, flush)
-
-
-class DenormalFlush:
-    """Flush-to-zero and denormals-are-zero (MXCSR bits 15 and 6) around a call, in one thread.
-
-    Through the C library's fegetenv/fesetenv (x86-64 glibc: fenv_t is the 28-byte x87
-    environment followed by the 32-bit MXCSR). `for_this_thread` captures the calling thread's
-    environment; `wrap(fn)` runs fn with the flags set and always restores that environment
-    (captured again when called from another thread). None where unsupported: not x86-64
-    Linux, no libm, or the one-time check (a subnormal product flushed, then not) failed.
-    """
-
-    MXCSR_WORD = 7  # fenv_t as 8 uint32: the MXCSR is the last one
-    FTZ_DAZ = 0x8040
-    _functions: tuple | None = None
-    _probed = False
-    _lock = threading.Lock()
-
-    def __init__(self, get_env, set_env):
-        self._get, self._set = get_env, set_env
-        self._thread = threading.get_ident()
-        self._saved, self._flushed = self._capture()
-
-    @classmethod
-    def for_this_thread(cls) -> DenormalFlush | None:
-        functions = cls._load()
-        return None if functions is None else cls(*functions)
-
-    def _capture(self):
-        saved = (ctypes.c_uint32 * 8)()
-        if self._get(saved) != 0:
-            raise OSError("fegetenv failed")
-        flushed = (ctypes.c_uint32 * 8)(*saved)
-        flushed[self.MXCSR_WORD] |= self.FTZ_DAZ
-        return saved, flushed
-
-    def wrap(self, fn):
-        set_env, ident = self._set, threading.get_ident
-
-        def flushed_call():
-            if ident() == self._thread:
-                saved, flushed = self._saved, self._flushed
-            else:  # pragma: no cover - steppers are made and used by one decode, in one thread
-                saved, flushed = self._capture()
-            set_env(flushed)
-            try:
-                return fn()
-            finally:
-                set_env(saved)
-
-        return flushed_call
-
-    @classmethod
-    def _load(cls):
-        with cls._lock:
-            if not cls._probed:
-                cls._probed = True
-                cls._functions = cls._probe()
-        return cls._functions
-
-    @classmethod
-    def _probe(cls):
-        if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
-            return None
-        try:
-            libm = ctypes.PyDLL("libm.so.6")
-            get_env, set_env = libm.fegetenv, libm.fesetenv
-        except (OSError, AttributeError):
-            return None
-        try:
-            probe = cls(get_env, set_env)
-        except OSError:
-            return None
-        tiny = np.array([1e-39], dtype=np.float32)  # a subnormal float32
-        one = np.float32(1.0)
-        flushed = probe.wrap(lambda: float((tiny * one)[0]))()
-        restored = float((tiny * one)[0])
-        return (get_env, set_env) if flushed == 0.0 and restored != 0.0 else None
 
 
 class Stepper:
