@@ -320,11 +320,11 @@ class _SlowPasses:
 
 
 def test_pyvrp_look_ahead_stops_when_the_slowest_pass_would_end_past_the_deadline():
-    from service.solvers.pyvrp_adapter import _Deadline
+    from service.solvers.pyvrp_adapter import DeadlineStop
 
     deadline = time.perf_counter() + 0.2  # 200 ms away, a pass has taken 500 ms
-    assert not _Deadline(deadline)(10)  # PyVRP's own rule: not yet
-    assert _Deadline(deadline, look_ahead=_SlowPasses())(10)
+    assert not DeadlineStop(deadline)(10)  # PyVRP's own rule: not yet
+    assert DeadlineStop(deadline, look_ahead=_SlowPasses())(10)
 
 
 def test_pyvrp_look_ahead_run_ends_by_its_deadline_at_200_points():

@@ -262,7 +262,7 @@ def _attached_cw(instance: Instance) -> list[list[int]]:
 
 def test_pyvrp_from_the_worked_vector_goes_home_first():
     from service.core.start import StartState
-    from service.solvers.pyvrp_adapter import pyvrp_trips_from_start
+    from service.solvers.pyvrp_start import pyvrp_trips_from_start
 
     instance = Instance.build(
         [0.0, 0.0], [[3000.0, 4000.0]], hover_s=[60.0], start=StartState.at(3000.0, 0.0, 0.5)
@@ -285,7 +285,7 @@ START_STATES = {  # x, y, soc, how many of the nearest points are committed
 @pytest.mark.parametrize("preset", CHARGERS)
 @pytest.mark.parametrize("n", SIZES)
 def test_pyvrp_from_a_start_is_feasible_and_never_worse_than_its_seed(n, preset, state):
-    from service.solvers.pyvrp_adapter import pyvrp_trips_from_start
+    from service.solvers.pyvrp_start import pyvrp_trips_from_start
 
     instance = _start_instance(n, 400 + n, CHARGERS[preset], START_STATES[state])
     committed = instance.start.committed
@@ -304,7 +304,7 @@ def test_pyvrp_start_objective_is_the_real_distance_less_the_way_home(first_used
     """PyVRP's cost of a solution is its flight from where the committed points end (hovers as
     distance included) less the straight way home from there, whether the first vehicle flies
     points or not (an empty first trip still flies home)."""
-    from service.solvers.pyvrp_adapter import _start_solution, start_problem
+    from service.solvers.pyvrp_start import _start_solution, start_problem
 
     instance = _start_instance(30, 9, CHARGERS["paper"], (2500.0, -1000.0, 0.8, 1))
     (c,) = instance.start.committed
@@ -330,7 +330,7 @@ def test_pyvrp_start_objective_is_the_real_distance_less_the_way_home(first_used
 
 def test_pyvrp_from_a_start_by_a_cluster_flies_it_in_the_first_trip():
     from service.core.start import StartState
-    from service.solvers.pyvrp_adapter import pyvrp_trips_from_start
+    from service.solvers.pyvrp_start import pyvrp_trips_from_start
 
     rng = np.random.default_rng(5)
     cluster = np.array([6000.0, 0.0]) + rng.normal(0.0, 150.0, (6, 2))
@@ -345,7 +345,7 @@ def test_pyvrp_from_a_start_by_a_cluster_flies_it_in_the_first_trip():
 
 def test_pyvrp_from_a_start_with_every_point_committed():
     from service.core.start import StartState
-    from service.solvers.pyvrp_adapter import pyvrp_trips_from_start
+    from service.solvers.pyvrp_start import pyvrp_trips_from_start
 
     instance = Instance.build(
         [0, 0], [[100.0, 0.0], [200.0, 0.0]], start=StartState.at(50.0, 0.0, 0.9, (2, 1))

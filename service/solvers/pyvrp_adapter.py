@@ -7,8 +7,8 @@ legs rounded up and R down (`integer_metric`), and every returned route is check
 again in real metres. Task hovers (PROBLEM.md section 6) are in the legs (`integer_metric`:
 d'(i, j) = d(i, j) + (hover_m[i] + hover_m[j]) / 2), so `max_distance` bounds a trip's
 flight plus its hovers as distance and PyVRP's distance is ours plus a constant.
-`pyvrp_trips_from_start` plans from a start state (section 6) natively: a second depot
-where the first trip goes on from, and a vehicle of its own with the range left. The deadline is absolute and includes building the data, so
+`service.solvers.pyvrp_start` plans from a start state (section 6) natively with the same
+machinery. The deadline is absolute and includes building the data, so
 a caller's budget is respected; only PyVRP's own construction (random solution plus
 one exhaustive local search, used when no initial routes are given) cannot be cut short.
 """
@@ -27,7 +27,6 @@ from pyvrp import (
     Location,
     ProblemData,
     RandomNumberGenerator,
-    Route,
     Solution,
     VehicleType,
 )
@@ -50,10 +49,9 @@ from service.core.trips import (
     trips_mission_time_s,
     trips_to_route,
 )
-from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.errors import SolverTimeout
-from service.solvers.integer_metric import distance_units, leg_matrix, leg_matrix_of, range_units
-from service.solvers.neighbours import nearest_neighbours, point_neighbours
+from service.solvers.integer_metric import leg_matrix, range_units
+from service.solvers.neighbours import point_neighbours
 from service.timing import TIMING
 
 DEFAULT_TIME_LIMIT_MS = 1000.0
@@ -87,11 +85,11 @@ def trips_solution(data: ProblemData, trips) -> Solution:
     return Solution(data, [[int(p) - 1 for p in t] for t in trips if len(t)])
 
 
-class _Deadline:
+class DeadlineStop:
     """Stops at an absolute perf_counter() deadline, or `patience_s` after the best last
     improved (None: no early stop); records when the best first became feasible.
 
-    With a `look_ahead` search (a `_DeadlineAwareSearch`) it also stops when the slowest
+    With a `look_ahead` search (a `DeadlineAwareSearch`) it also stops when the slowest
     local-search pass seen so far would not end before the deadline: PyVRP checks its stop
     only between iterations, and at n = 200 one pass takes 3-13 ms on a 2 GHz core."""
 
@@ -100,7 +98,7 @@ class _Deadline:
         deadline: float,
         stop_at_first_feasible: bool = False,
         patience_s: float | None = None,
-        look_ahead: _DeadlineAwareSearch | None = None,
+        look_ahead: DeadlineAwareSearch | None = None,
     ):
         self.deadline = deadline
         self.stop_at_first_feasible = stop_at_first_feasible
@@ -138,7 +136,7 @@ class _BestTrace(IteratedLocalSearchCallbacks):
             self.trace.append((time.perf_counter() - self.start, best.distance() * 1e-3 - self.hover_m))
 
 
-class _DeadlineAwareSearch:
+class DeadlineAwareSearch:
     """PyVRP's local search, but the exhaustive pass the ILS runs on every new best (0.1 ms
     per point or more) only when it is likely to end before the deadline; otherwise the new
     best is kept as it is (a normal pass would perturb it, and the ILS would take that as best)."""
@@ -240,8 +238,8 @@ def run_pyvrp(
         initial = trips_solution(data, trips)
     else:
         initial = ls(Solution.make_random(data, rng), pm.max_cost_evaluator(), exhaustive=True)
-    search = _DeadlineAwareSearch(ls, deadline, instance.n_points)
-    stop = _Deadline(deadline, stop_at_first_feasible, patience_s, search if look_ahead else None)
+    search = DeadlineAwareSearch(ls, deadline, instance.n_points)
+    stop = DeadlineStop(deadline, stop_at_first_feasible, patience_s, search if look_ahead else None)
     callbacks = _BestTrace(start, float(instance.hover_m.sum()))
     ils_params = IteratedLocalSearchParams(callbacks=callbacks)
     result = IteratedLocalSearch(data, pm, search, initial, ils_params).run(stop, collect_stats=False)
@@ -293,126 +291,3 @@ def pyvrp_first_answer(instance: Instance, seed: int = 0, max_s: float = 60.0) -
     if run.trips is None or run.first_feasible_s is None:
         raise SolverTimeout("pyvrp", max_s * 1000.0, instance.n_points)
     return ordered_route(instance, trips_to_route(run.trips)), run.first_feasible_s
-
-
-# --- a start state natively (PROBLEM.md section 6) -----------------------------------------------
-
-
-@dataclass
-class StartProblem:
-    """PyVRP data for a start state: depot 0 the base, depot 1 where the first trip goes on from
-    (the start, or the last committed point), clients the points not committed.
-
-    Vehicle type 0 is the first trip: one vehicle from depot 1 to the base with the range the
-    start's charge leaves after the committed points; type 1 the base trips, range R. Legs are
-    d' (hovers included, `integer_metric`) with the origin's hover 0 (the committed points'
-    hovers are in `committed_path_m`). An empty route costs PyVRP nothing, but the UAV flies home
-    anyway: the first vehicle's fixed cost is minus its straight way home, so that its
-    objective is the real distance less that constant."""
-
-    data: ProblemData
-    free: list[int]  # client c is point free[c]
-    committed: list[int]
-
-
-def start_problem(instance: Instance) -> StartProblem | None:
-    """`StartProblem` of an instance with a start state; None when every point is committed."""
-    start = instance.start
-    if start is None:
-        raise ValueError("the instance has no start state")
-    committed = list(start.committed)
-    free = [p for p in range(1, instance.n_points + 1) if p not in set(committed)]
-    if not free:
-        return None
-    origin = instance.coords_m[committed[-1]] if committed else start.position_m
-    coords = np.vstack([instance.coords_m[:1], origin[None, :], instance.coords_m[free]])
-    hover = np.concatenate([[0.0, 0.0], instance.hover_m[free]])
-    distances = leg_matrix_of(coords, hover if instance.hover_s is not None else None)
-    first_range = distance_units(instance.first_trip_range_m - instance.committed_path_m)
-    home = int(distances[1, 0])
-    vehicle_types = [
-        VehicleType(1, start_depot=1, end_depot=0, max_distance=first_range, fixed_cost=-home, name="first"),
-        VehicleType(len(free), max_distance=range_units(instance), name="base"),
-    ]
-    data = ProblemData(
-        [Location(x, y) for x, y in coords.tolist()],
-        [Client(location=i) for i in range(2, len(free) + 2)],
-        [Depot(location=0), Depot(location=1)],
-        vehicle_types,
-        [distances],
-        [np.zeros_like(distances)],
-    )
-    return StartProblem(data, free, committed)
-
-
-def _start_solution(problem: StartProblem, trips) -> Solution:
-    """Trips in the start convention (trips[0] from the start, committed points first) as a solution."""
-    client = {p: c for c, p in enumerate(problem.free)}
-    first = [client[p] for p in trips[0][len(problem.committed) :]] if len(trips) else []
-    routes = [Route(problem.data, first, 0)] if first else []
-    routes += [Route(problem.data, [client[p] for p in t], 1) for t in trips[1:] if len(t)]
-    return Solution(problem.data, routes)
-
-
-def _start_trips(problem: StartProblem, solution: Solution) -> list[list[int]]:
-    """A solution as trips in the start convention."""
-    first: list[int] = []
-    rest = []
-    for route in solution.routes():
-        points = [problem.free[a.idx] for a in route if a.is_client()]
-        if route.vehicle_type() == 0:
-            first = points
-        elif points:
-            rest.append(points)
-    return [problem.committed + first, *rest]
-
-
-def pyvrp_trips_from_start(
-    instance: Instance,
-    deadline: float,
-    seed: int = 0,
-    initial_trips=None,
-    patience_s: float | None = None,
-    num_neighbours: int = NUM_NEIGHBOURS,
-) -> list[list[int]] | None:
-    """PyVRP's best trips from the instance's start state until `deadline` (time.perf_counter()),
-    in the start convention of `service.core.trips` (trips[0]: the committed points and the rest
-    of the first trip), ordered by `order_trips`; never worse in mission time than
-    `initial_trips` (same convention; default: Clarke-Wright on the free points with the first
-    trip attached, `service.solvers.first_trip`). None when nothing feasible was found.
-    """
-    from service.solvers.first_trip import attach_first_trip, base_problem
-
-    problem = start_problem(instance)
-    if problem is None:
-        return [list(instance.start.committed)]
-    if initial_trips is None:
-        base = base_problem(instance)
-        initial_trips = attach_first_trip(instance, base.to_original(clarke_wright_trips(base.instance)))
-    initial_trips = [list(map(int, t)) for t in initial_trips]
-    data = problem.data
-    rng = RandomNumberGenerator(seed=seed)
-    params = SolveParams()
-    near = nearest_neighbours(instance.coords_m[problem.free], num_neighbours)
-    acts = [Activity(ActivityType.CLIENT, c) for c in range(len(problem.free))]
-    neighbours = {acts[c]: [acts[j] for j in row] for c, row in enumerate(near.tolist())}
-    ls = LocalSearch(data, rng, neighbours, PerturbationManager())
-    for op in params.operators:
-        if op.supports(data):
-            ls.add_operator(op(data))
-    pm = PenaltyManager(params.penalty.midpoint_penalties(data), params.penalty)
-    search = _DeadlineAwareSearch(ls, deadline, instance.n_points)
-    stop = _Deadline(deadline, patience_s=patience_s, look_ahead=search)
-    initial = _start_solution(problem, initial_trips)
-    result = IteratedLocalSearch(data, pm, search, initial, IteratedLocalSearchParams()).run(
-        stop, collect_stats=False
-    )
-    candidates = []
-    best = result.best
-    if best.is_feasible() and best.num_clients() == len(problem.free):
-        candidates.append(order_trips(instance, _start_trips(problem, best)))
-    candidates.append(order_trips(instance, initial_trips))
-    feasible = [t for t in candidates if not route_problems(instance, trips_to_route(t, from_start=True))]
-    if not feasible:
-        return None
-    return min(feasible, key=lambda trips: trips_mission_time_s(instance, trips))
