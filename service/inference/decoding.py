@@ -19,17 +19,10 @@ it completes its most advanced partial rollout with the nearest feasible point
 
 from __future__ import annotations
 
+from service.inference.choices import greedy_choice, sampling_choice
+from service.inference.completion import complete_nearest, salvage
 from service.inference.contract import NO_DEADLINE, DecodeContext, Decoded, DecodingError, DecodingStrategy
-from service.inference.rollouts import (
-    Rollouts,
-    Run,
-    complete_nearest,
-    greedy_choice,
-    initial_state,
-    run_rollouts,
-    salvage,
-    sampling_choice,
-)
+from service.inference.rollouts import Rollouts, Run, initial_state, run_rollouts
 from service.inference.scoring import best_order_mission_time_s, row_mission_times, steps_to_trips
 from service.inference.strategies import (
     SAMPLING_CHUNK_CELLS,

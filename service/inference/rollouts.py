@@ -5,7 +5,8 @@
 into the decoder's bound input; `single_greedy` is its latency-critical special case (one
 greedy rollout on Python scalars). Both apply the rules of `service.core.state`
 (`feasible_mask`, `advance`, `advance_one`). `Clock` stops a loop before a step that would
-cross the deadline; `salvage` completes partial rollouts with the nearest feasible point.
+cross the deadline. The choice functions live in `service.inference.choices` (re-exported
+here); `service.inference.completion` salvages partial rollouts with the nearest feasible point.
 
 Per step (docs/decoding-profile.md): a mask gathers each rollout's row of the batch's
 precomputed reach matrix into a reused buffer, `first_moves` tells forced steps without
@@ -23,6 +24,7 @@ import numpy as np
 
 from service.cancellation import cancelled
 from service.core.state import DecodingState, advance, advance_one, feasible_mask, home_cost, reach
+from service.inference.choices import column_cdf, greedy_choice, sampling_choice
 from service.inference.contract import DecodeContext, DecodingError
 from service.inference.onnx_policy import EncoderCache
 from service.inference.problems import RoutingBatch
@@ -31,16 +33,12 @@ __all__ = [
     "Clock",
     "Rollouts",
     "Run",
-    "complete_nearest",
-    "count_moves",
     "first_moves",
     "forced",
     "greedy_choice",
     "initial_state",
-    "most_advanced_rows",
     "column_cdf",
     "run_rollouts",
-    "salvage",
     "sampling_choice",
     "single_greedy",
 ]
@@ -97,14 +95,6 @@ def first_moves(mask: np.ndarray, offsets: np.ndarray | None = None) -> tuple[bo
     others = flat.any()
     flat[at] = True
     return not others, first
-
-
-def count_moves(mask: np.ndarray) -> np.ndarray:
-    """Feasible moves per rollout; raises DecodingError when some rollout has none."""
-    moves = np.count_nonzero(mask, axis=1)
-    if not moves.all():
-        raise DecodingError(NO_MOVE)
-    return moves
 
 
 class Rollouts:
@@ -378,9 +368,16 @@ def _greedy_walk(
         length += step
         current = node
         steps.append(node)
+    return steps, _walk_end(start, current, remaining, unvisited, n_visited, length), done
+
+
+def _walk_end(
+    start: DecodingState, current: int, remaining: float, unvisited: np.ndarray, n_visited: int, length: float
+) -> DecodingState:
+    """`_greedy_walk`'s end state (built once, after the loop) from its local variables."""
     visited = ~unvisited
     visited[0] = False
-    state = DecodingState(
+    return DecodingState(
         coords=start.coords,
         depot_distance=start.depot_distance,
         max_trip=start.max_trip,
@@ -393,95 +390,3 @@ def _greedy_walk(
         group=start.group,
         hover_m=start.hover_m,
     )
-    return steps, state, done
-
-
-def greedy_choice(log_probs: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    return log_probs.argmax(axis=1)
-
-
-def sampling_choice(rng: np.random.Generator):
-    """Inverse-CDF sampling from each row's distribution; never picks a masked node.
-
-    Row r takes the number of its cdf entries <= u_r, at most N (cdf: the float64 running sums
-    of the float32 probabilities, left to right; u_r uniform below the row's total). With more
-    rows than nodes the sums run down the columns of the transposed probabilities instead, one
-    vectorised add per node (`column_cdf`; numpy's cumsum costs about 1 us per row): the same
-    additions in the same order, so the same picks.
-    """
-
-    buffers: dict = {}  # per shape: the column sums and comparisons of the wide case, reused
-
-    def choose(log_probs: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        rows, nodes = log_probs.shape
-        if rows > nodes:
-            if buffers.get("shape") != (rows, nodes):
-                buffers.update(
-                    shape=(rows, nodes), cdf=np.empty((nodes, rows)), below=np.empty((nodes, rows), bool)
-                )
-            cdf_t = column_cdf(np.exp(log_probs), out=buffers["cdf"])  # cdf_t[k, r] = cdf[r, k]
-            u = rng.random(rows) * cdf_t[-1]
-            below = np.less_equal(cdf_t, u, out=buffers["below"])
-            # the count of entries <= u per row: bytes summed down the columns
-            wide = np.uint16 if nodes < 2**16 else np.int64
-            count = np.add.reduce(below.view(np.uint8), axis=0, dtype=wide).astype(np.int64)
-            selected = np.minimum(count, nodes - 1)
-        else:
-            cdf = np.cumsum(np.exp(log_probs), axis=1, dtype=np.float64)
-            u = rng.random(rows) * cdf[:, -1]
-            selected = np.minimum((cdf <= u[:, None]).sum(axis=1), nodes - 1)
-        bad = ~mask[np.arange(rows), selected]
-        if bad.any():
-            selected[bad] = log_probs[bad].argmax(axis=1)
-        return selected
-
-    return choose
-
-
-def column_cdf(values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """`np.cumsum(values, axis=1, dtype=np.float64).T` (C-contiguous; into `out` if given): the
-    same sums, in the same order, one vectorised add per column over every row at once."""
-    out = np.empty(values.shape[::-1]) if out is None else out
-    np.copyto(out, values.T)  # float32 -> float64 is exact
-    add, previous = np.add, out[0]
-    for column in out[1:]:
-        add(previous, column, out=column)
-        previous = column
-    return out
-
-
-def complete_nearest(state: DecodingState) -> list[np.ndarray]:
-    """Finish rollouts greedily by distance: the nearest feasible point, else the base."""
-    live = Rollouts(state)
-    steps = []
-    mask = np.empty(state.visited.shape, dtype=bool)
-    while not live.finished_all():
-        live.mask(out=mask)
-        count_moves(mask)
-        distance = np.where(mask, live.distances_from_current(), np.inf)
-        distance[:, 0] = np.inf
-        selected = distance.argmin(axis=1)
-        selected[~np.isfinite(distance[live.rows, selected])] = 0
-        live.update(selected)
-        steps.append(selected)
-    return steps
-
-
-def most_advanced_rows(run: Run, groups: int) -> np.ndarray:
-    """Per problem, the partial rollout with most points visited (shortest on ties)."""
-    state = run.state
-    key = state.n_visited * 1e12 - state.length / (state.length.max() + 1.0)
-    best = np.full(groups, -1)
-    best_key = np.full(groups, -np.inf)
-    np.maximum.at(best_key, run.group_of_row, key)
-    for g in range(groups):
-        best[g] = np.flatnonzero((run.group_of_row == g) & (key == best_key[g]))[0]
-    return best
-
-
-def salvage(run: Run, rows: np.ndarray) -> np.ndarray:
-    """Steps of the given rows, each completed by `complete_nearest`."""
-    state = run.state.take(rows)
-    head = run.steps_array()[rows]
-    tail = complete_nearest(state)
-    return np.concatenate([head, np.stack(tail, axis=1)], axis=1) if tail else head

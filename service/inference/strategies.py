@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.core.state import DecodingState
+from service.inference.completion import most_advanced_rows, salvage
 from service.inference.contract import NO_DEADLINE, DecodeContext, Decoded, DecodingError, DecodingStrategy
 from service.inference.rollouts import (
     Clock,
@@ -22,9 +23,7 @@ from service.inference.rollouts import (
     first_moves,
     greedy_choice,
     initial_state,
-    most_advanced_rows,
     run_rollouts,
-    salvage,
     sampling_choice,
 )
 from service.inference.scoring import Best
