@@ -5,7 +5,9 @@ The public entry of the decoder; the parts live in one module each:
 - `service.inference.contract`: what a strategy takes and returns (`DecodeContext`, the
   policy and problem batch with encoder outputs computed once; `Decoded`; `DecodingError`).
 - `service.inference.rollouts`: the rollout engine. The numpy loop steps a batch of rollouts
-  with the masks and moves of `service.core.state` and one decoder call per step.
+  with the masks and moves of `service.core.state` and one decoder call per step;
+  `service.inference.choices` picks each step's node (greedy, sampling) and
+  `service.inference.completion` finishes a rollout cut short by the deadline.
 - `service.inference.scoring`: rollouts scored by mission time after the optimal trip order
   and direction (`row_mission_times`, the closed form of `service.core.trips.order_trips`).
 - `service.inference.strategies`: the strategies, the best rollout per problem returned as
