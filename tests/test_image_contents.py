@@ -18,7 +18,13 @@ from service.api.model_files import copy_serving_files, serving_files
 from service.inference.onnx_policy import OnnxPolicy
 
 CHECKPOINTS = REPO / "checkpoints"
-TRAINING_LEFTOVERS = ("trainer_state.pt", "train_log.csv", "train_curve.png", "train_config.json")
+TRAINING_LEFTOVERS = (
+    "policy.pt",
+    "trainer_state.pt",
+    "train_log.csv",
+    "train_curve.png",
+    "train_config.json",
+)
 SCRIPT = REPO / "scripts" / "container_check.sh"
 
 
@@ -29,7 +35,8 @@ def test_the_served_files_are_enough_to_load_the_model_and_nothing_more(tmp_path
     assert not names & set(TRAINING_LEFTOVERS)
     files = {p.relative_to(tmp_path / "model") for p in (tmp_path / "model").rglob("*") if p.is_file()}
     assert files == set(copied) == set(serving_files(CHECKPOINTS))
-    policy = OnnxPolicy.load(tmp_path / "model")  # every sha256 the manifest lists checks out
+    assert names == {"manifest.json", "encoder.onnx", "decoder.onnx"}
+    policy = OnnxPolicy.load(tmp_path / "model")  # the served files' sha256 check out
     assert policy.sha256 == OnnxPolicy.load(CHECKPOINTS).sha256
 
 

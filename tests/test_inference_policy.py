@@ -150,3 +150,13 @@ def test_start_gap_reads_the_held_out_set_whose_range_holds_the_request():
     fallback = policy.start_gap(20, 3.0)
     assert fallback.gap_pct == 0.3 and fallback.source.startswith("validation")
     assert OnnxPolicy(None, {}, {}, None, None).start_gap(20, 3.0) is None
+
+
+def test_a_missing_trainer_file_is_not_needed_but_a_wrong_one_is_refused(model_copy):
+    """policy.pt is listed in the manifest but serving never reads it: an image may leave it out;
+    when it is there, its sha256 must still match."""
+    (model_copy / "policy.pt").unlink()
+    OnnxPolicy.load(model_copy)
+    (model_copy / "policy.pt").write_bytes(b"not the trained weights")
+    with pytest.raises(ModelLoadError, match=r"policy\.pt: sha256"):
+        OnnxPolicy.load(model_copy)

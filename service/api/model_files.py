@@ -2,11 +2,11 @@
 
     python -m service.api.model_files SRC DEST   # copy them from SRC (e.g. checkpoints/) to DEST
 
-An export (`checkpoints/policy/`) also holds what training left there (trainer_state.pt,
-train_log.csv, train_curve.png): serving never reads those. It reads `manifest.json`, the ONNX
-encoder and decoder the manifest names, and every other file the manifest's `files` lists,
-because the loader (`service.inference.onnx_policy.verify_manifest`) checks each listed file's
-sha256 and refuses a model with one missing; today that list also names `policy.pt`.
+An export (`checkpoints/policy/`) also holds what training left there (policy.pt,
+trainer_state.pt, train_log.csv, train_curve.png): serving never reads those. It reads
+`manifest.json` and the ONNX encoder and decoder the manifest names; the loader
+(`service.inference.manifest.verify_manifest`) requires those two with their sha256 and checks
+any other listed file only when it is there.
 The layout is kept: DEST/policy/manifest.json when SRC has a `policy/` export.
 """
 
@@ -34,7 +34,6 @@ def serving_files(model_dir: str | Path) -> list[Path]:
     manifest_file = manifest_path(root)
     manifest = json.loads(manifest_file.read_text(encoding="utf-8"))
     names = [manifest[part]["file"] for part in SERVED_PARTS]
-    names += [name for name in manifest.get("files") or {} if name not in names]  # verified on load
     export = manifest_file.parent.relative_to(root)
     return [export / "manifest.json", *(export / name for name in names)]
 

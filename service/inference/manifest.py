@@ -68,10 +68,13 @@ def _read_manifest(model_dir: Path) -> tuple[Path, dict[str, Any]]:
 
 
 def verify_manifest(model_dir: Path, manifest: dict[str, Any]) -> dict[str, str]:
-    """Every file the manifest lists exists and has its sha256; returns {file: sha256}."""
+    """The files serving reads (the ONNX encoder and decoder) exist with the manifest's sha256, and
+    every other listed file that is there has its sha256 (a serving image leaves the trainer's
+    `policy.pt` out); returns {file: sha256} of the files checked."""
     files = manifest.get("files")
     if not isinstance(files, dict) or not files:
         raise ModelLoadError(f"{model_dir / 'manifest.json'} lists no files with their sha256")
+    served = {(manifest.get(part) or {}).get("file") for part in ("encoder", "decoder")}
     digests: dict[str, str] = {}
     problems: list[str] = []
     for name, entry in files.items():
@@ -80,7 +83,8 @@ def verify_manifest(model_dir: Path, manifest: dict[str, Any]) -> dict[str, str]
         if not expected:
             problems.append(f"{name}: no sha256 in the manifest")
         elif not path.is_file():
-            problems.append(f"{name}: missing")
+            if name in served:
+                problems.append(f"{name}: missing")
         else:
             actual = sha256_file(path)
             if actual != expected:
