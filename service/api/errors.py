@@ -204,3 +204,8 @@ def install_handlers(app: FastAPI) -> None:
             {"error": "internal server error", "field": None, "point_indices": [], "details": None},
             status_code=500,
         )
+
+
+def unusable_parameters() -> ApiError:
+    """The 422 for uav/charger parameters that pass their field checks but make no usable model."""
+    return ApiError(422, "the uav/charger parameters are out of any usable range", "invalid_instance")

@@ -20,7 +20,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from pydantic import ValidationError
 
 from service.api.convert import ParsedRequest, build_response, request_to_instance
-from service.api.errors import ApiError, from_instance_error, from_validation_error
+from service.api.errors import ApiError, from_instance_error, from_validation_error, unusable_parameters
 from service.api.exports import FORMAT_MEDIA_TYPES, check_export_fields, render_body
 from service.api.fleet import route_fleet
 from service.api.intake import check_content_type, read_body
@@ -217,9 +217,7 @@ def _parsed(request: RouteRequest, settings: Settings) -> ParsedRequest:
         raise from_instance_error(err) from None
     except (ValueError, ArithmeticError) as err:
         log.info("request parameters rejected: %s", err)
-        raise ApiError(
-            422, "the uav/charger parameters are out of any usable range", "invalid_instance"
-        ) from None
+        raise unusable_parameters() from None
 
 
 def _budget_ms(request: RouteRequest, settings: Settings) -> float:

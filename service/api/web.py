@@ -18,7 +18,7 @@ from fastapi.responses import FileResponse, Response
 from pydantic import ValidationError
 
 from service.api.convert import build_response, request_to_instance
-from service.api.errors import ApiError, from_instance_error, from_validation_error
+from service.api.errors import ApiError, from_instance_error, from_validation_error, unusable_parameters
 from service.api.routes import require_api_key
 from service.api.schemas import RouteRequest
 from service.core.evaluate import InfeasibleRouteError, evaluate_route
@@ -83,9 +83,7 @@ def export_sync(raw: bytes, fmt: str, max_points: int) -> tuple[bytes, str]:
     except InstanceError as err:
         raise from_instance_error(err) from None
     except (ValueError, ArithmeticError):
-        raise ApiError(
-            422, "the uav/charger parameters are out of any usable range", "invalid_instance"
-        ) from None
+        raise unusable_parameters() from None
     if len(route) > 2 * parsed.instance.n_points + 1:
         raise ApiError(422, "`route` is longer than any route of this request", "validation", "route")
     try:
