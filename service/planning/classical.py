@@ -11,7 +11,7 @@ import time
 from dataclasses import replace
 
 from service.core.instance import Instance
-from service.planning.incumbent import keep_the_better
+from service.planning.incumbent import plan_against_incumbent
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, stage
 from service.planning.result import CLASSICAL_MODEL, ModelInfo, PlanResult
@@ -63,8 +63,10 @@ class ClassicalPlanner:
         self, instance: Instance, options: PlanOptions, budget: Budget, reason: str | None = None
     ) -> PlanResult:
         if options.incumbent is not None:
-            result = self.plan(instance, replace(options, incumbent=None), budget, reason)
-            return keep_the_better(instance, result, options.incumbent)
+            fresh = replace(options, incumbent=None)
+            return plan_against_incumbent(
+                lambda left: self.plan(instance, fresh, left, reason), instance, budget, options.incumbent
+            )
         if instance.start is not None:
             return plan_from_start(
                 lambda base, left: self.plan(base, replace(options, incumbent=None), left, reason),

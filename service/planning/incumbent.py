@@ -11,6 +11,7 @@ the two won 19 of 20 (benchmarks/results/online).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 from service.core.evaluate import route_problems
@@ -19,6 +20,7 @@ from service.core.start import START_NODE
 from service.core.trips import instance_route, order_trips, route_to_trips, trips_mission_time_s
 from service.planning.result import PlanResult
 from service.solvers.insertion import insert_missing
+from service.timing import TIMING, Budget
 
 
 def repaired_incumbent(instance: Instance, route) -> list[list[int]] | None:
@@ -53,3 +55,11 @@ def keep_the_better(instance: Instance, result: PlanResult, incumbent) -> PlanRe
     )
     decoding = replace(result.decoding, strategy="incumbent", reason=reason)
     return PlanResult(instance_route(instance, trips), decoding, result.model)
+
+
+def plan_against_incumbent(
+    plan: Callable[[Budget], PlanResult], instance: Instance, budget: Budget, incumbent
+) -> PlanResult:
+    """`plan` within `budget` less the incumbent's repair time, then `keep_the_better`."""
+    result = plan(budget.less_ms(TIMING.incumbent_repair.ms(instance.n_points)))
+    return keep_the_better(instance, result, incumbent)

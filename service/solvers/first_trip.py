@@ -125,35 +125,50 @@ MAX_INSERTIONS = 32
 def _insert_points(instance: Instance, first: _FirstTrip, tail: list[int], trips: list[list[int]]):
     """Move single points from base trips into the first trip's tail while that shortens the total
     (cheapest insertion against the saving of leaving its trip), among the points nearest the
-    first trip's origin."""
+    first trip's origin. Each round scores every (candidate, position) pair at once from the
+    insertion's added length; ties go to the earlier candidate, then the earlier position."""
     where = {p: k for k, trip in enumerate(trips) for p in trip}
     if not where:
         return tail, trips
+    xy, hover_m = instance.coords_m, instance.hover_m
     points = np.fromiter(where, dtype=np.int64)
-    near = points[np.argsort(np.hypot(*(instance.coords_m[points] - first.origin_xy).T), kind="stable")]
-    candidates = near[:INSERTION_CANDIDATES].tolist()
+    near = points[np.argsort(np.hypot(*(xy[points] - first.origin_xy).T), kind="stable")]
+    candidates = near[:INSERTION_CANDIDATES]
+    saved = {}  # candidate -> what leaving its base trip saves (until that trip changes)
+
+    def saving(p: int) -> float:
+        if p not in saved:
+            trip = trips[where[p]]
+            rest = [q for q in trip if q != p]
+            saved[p] = _trip_m(instance, trip) - (_trip_m(instance, rest) if rest else 0.0)
+        return saved[p]
+
     for _ in range(MAX_INSERTIONS):
-        best = None
-        tail_m = first.length_m(tail)
-        for p in candidates:
-            k = where.get(p)
-            if k is None:
-                continue
-            trip = trips[k]
-            i = trip.index(p)
-            rest = trip[:i] + trip[i + 1 :]
-            saved = _trip_m(instance, trip) - (_trip_m(instance, rest) if rest else 0.0)
-            for pos in range(len(tail) + 1):
-                candidate = tail[:pos] + [p] + tail[pos:]
-                candidate_m = first.length_m(candidate)
-                gain = saved - (candidate_m - tail_m)
-                if gain > 1e-6 and candidate_m <= first.range_m and (best is None or gain > best[0]):
-                    best = (gain, p, candidate)
-        if best is None:
+        live = np.array([p for p in candidates.tolist() if p in where], dtype=np.int64)
+        if not len(live):
             break
-        _, p, tail = best
+        path_xy = np.vstack([first.origin_xy, xy[tail].reshape(-1, 2), xy[0]])
+        legs = np.hypot(*(path_xy[1:] - path_xy[:-1]).T)
+        to_path = np.hypot(*(xy[live][:, None, :] - path_xy[None, :, :]).transpose(2, 0, 1))
+        added = to_path[:, :-1] + to_path[:, 1:] - legs[None, :] + hover_m[live][:, None]
+        gain = np.array([saving(int(p)) for p in live])[:, None] - added
+        tail_m = first.length_m(tail)
+        gain[(gain <= 1e-6) | (tail_m + added > first.range_m)] = -np.inf
+        while True:
+            flat = int(np.argmax(gain))
+            c, pos = divmod(flat, gain.shape[1])
+            if not np.isfinite(gain[c, pos]):
+                return tail, [t for t in trips if t]
+            candidate = tail[:pos] + [int(live[c])] + tail[pos:]
+            if first.fits(candidate):  # the exact length decides at the range's edge
+                break
+            gain[c, pos] = -np.inf
+        p = int(live[c])
+        tail = candidate
         k = where.pop(p)
         trips[k] = [q for q in trips[k] if q != p]
+        for q in trips[k]:
+            saved.pop(q, None)
     return tail, [t for t in trips if t]
 
 

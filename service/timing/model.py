@@ -54,6 +54,7 @@ class TimingModel:
     refine_patience_min_ms: float
     refine_patience_per_point_ms: float
     first_trip_attach: LinearMs
+    incumbent_repair: LinearMs
     prediction_safety: float
     search_rollout_steps_factor: float
     calibration_rollout_steps_factor: float
@@ -105,7 +106,10 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
         pyvrp_cold_start_per_point_ms=float(cold["per_point_ms"]),
         refine_patience_min_ms=float(patience["min_ms"]),
         refine_patience_per_point_ms=float(patience["per_point_ms"]),
-        first_trip_attach=LinearMs(c["first_trip_attach"]["fixed_ms"], c["first_trip_attach"]["per_point_ms"]),
+        first_trip_attach=LinearMs(
+            c["first_trip_attach"]["fixed_ms"], c["first_trip_attach"]["per_point_ms"]
+        ),
+        incumbent_repair=LinearMs(c["incumbent_repair"]["fixed_ms"], c["incumbent_repair"]["per_point_ms"]),
         prediction_safety=value("prediction_safety"),
         search_rollout_steps_factor=value("search_rollout_steps_factor"),
         calibration_rollout_steps_factor=value("calibration_rollout_steps_factor"),
