@@ -123,6 +123,17 @@ SUITES = {
         "long_instances": 0,
     },
 }
+SUITES["value"] = {  # benchmarks/decoding_value.py: the decoding-value table auto chooses by
+    "sizes": [20, 50, 100, 200, 500],
+    "sets": ["uniform-corner", "uniform-inside", "uniform-centre", "clustered"],
+    "presets": ["paper"],
+    "methods": ["auto"],
+    "budgets": [10, 50, 200, 1000],
+    "long_budget_ms": 0,
+    "instances": 4,
+    "instances_above_100": 4,
+    "long_instances": 0,
+}
 SUITES["fleet"] = {  # benchmarks/fleet.py: fleets at one base, auto against round-robin
     "sizes": [50, 200, 500],
     "sets": ["uniform-centre", "clustered"],
@@ -178,9 +189,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", default=None, help="output directory (default: a new bench-results/<suite>-<UTC time>/)"
     )
     parser.add_argument("--no-plots", action="store_true")
+    from benchmarks.decoding_value import add_value_arguments
     from benchmarks.online import add_online_arguments
 
     add_online_arguments(parser)
+    add_value_arguments(parser)
 
 
 def resolve(args: argparse.Namespace) -> dict:
@@ -240,6 +253,11 @@ def run(args: argparse.Namespace) -> int:
 
         command = f"uav-route bench {' '.join(shlex.quote(a) for a in command_line(args))}".rstrip()
         return run_wall(args, config, command)
+    if config["suite"] == "value":
+        from benchmarks.decoding_value import run_value
+
+        command = f"uav-route bench {' '.join(shlex.quote(a) for a in command_line(args))}".rstrip()
+        return run_value(args, config["out"], command, machine_description(), versions())
     if config["suite"] == "online":
         from benchmarks.online import run_online
 

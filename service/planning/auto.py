@@ -13,6 +13,12 @@ to the deadline. Clarke-Wright + refinement answers instead:
   (`policy_gap_limit_pct`; `OnnxPolicy.start_gap`), or the budget fits greedy but no
   multistart search and greedy alone is behind; and when Clarke-Wright's start turns out
   shorter than the policy's best.
+
+With a decoding-value table in the manifest (`service.planning.value_table`, measured for
+these ONNX files), the table decides instead (`plan_by_value`): among the choices whose
+predicted time fits (`choice_fits`), the one with the lowest expected gap for the request's
+size band, range band and budget runs; `classical` when that is Clarke-Wright (a choice,
+`fallback: false`), a fallback only when no policy decoding fits the budget.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from service.inference.problems import RoutingBatch
 from service.planning.costs import CostModel
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, decoded_label, decoded_outcome, stage
+from service.planning.value_table import CHOICES, CLASSICAL, Expected, ValueTable, choice_strategy
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.timing import TIMING, Budget
 
@@ -39,6 +46,7 @@ class LearnedPlanner(Protocol):
 
     policy: OnnxPolicy
     costs: CostModel
+    value_table: ValueTable | None
 
     @property
     def settings(self): ...
@@ -61,6 +69,8 @@ def plan_auto(
     refine = options.refine is not False
     batch = planner.batch_for(instance)
     available_ms = (budget.deadline - started) * 1000.0
+    if planner.value_table is not None:
+        return plan_by_value(planner, planner.value_table, instance, batch, available_ms, budget, options)
     reason = _classical_is_better(planner, instance, batch, available_ms, refine)
     if reason is not None:
         return planner.classical_choice(instance, budget, refine, reason)
@@ -95,6 +105,101 @@ def plan_auto(
             f"({best.mission_time_s:.1f} s, {decoded_label(best)})"
         )
         outcome = Outcome(cw_trips, "clarke-wright", sectors=outcome.sectors, reason=reason)
+    outcome.stages = stages
+    return planner.refined(instance, outcome, budget) if refine else outcome
+
+
+def plan_by_value(
+    planner: LearnedPlanner,
+    table: ValueTable,
+    instance: Instance,
+    batch: RoutingBatch,
+    available_ms: float,
+    budget: Budget,
+    options: PlanOptions,
+) -> Outcome:
+    """The choice with the lowest expected gap among those that fit, run through `run_choice`."""
+    refine = options.refine is not False
+    band = table.band_for(instance.n_points, normalised_trip_range(instance))
+    fitting = [
+        expected
+        for choice in CHOICES
+        if (expected := table.expected(band, choice, budget.total_ms, refine)) is not None
+        and choice_fits(planner, batch, choice, available_ms, refine)
+    ]
+    policy_choices = [e for e in fitting if e.choice != CLASSICAL]
+    if not policy_choices:
+        return planner.fallback(
+            instance,
+            budget,
+            refine,
+            f"the budget ({available_ms:.1f} ms to plan) fits none of the policy's decodings "
+            f"(predicted times, {band.label})",
+        )
+    best = min(fitting, key=lambda e: e.gap_pct)  # ties: the earlier choice in CHOICES
+    runner_up = min((e for e in fitting if e is not best), key=lambda e: e.gap_pct, default=None)
+    reason = _value_reason(band, best, runner_up)
+    return run_choice(planner, instance, batch, best.choice, budget, refine, options.seed, reason)
+
+
+def _value_reason(band, best: Expected, runner_up: Expected | None) -> str:
+    text = f"decoding-value table ({band.label}): {best.choice} expected {best.gap_pct:+.2f} % at {best.at}"
+    if runner_up is not None:
+        text += f", next {runner_up.choice} {runner_up.gap_pct:+.2f} %"
+    return text
+
+
+def choice_fits(
+    planner: LearnedPlanner, batch: RoutingBatch, choice: str, available_ms: float, refine: bool
+) -> bool:
+    """Whether the choice's start is predicted (with the safety factor) to fit the share of the
+    planning time a start may take (`max_greedy_share` with refinement, all of it without)."""
+    share = planner.settings.max_greedy_share if refine else 1.0
+    cw_ms = planner.costs.cw_ms(batch.instance.n_points) * TIMING.prediction_safety
+    strategy = choice_strategy(choice)
+    if strategy is None:
+        needed_ms = cw_ms
+    else:
+        needed_ms = predicted_ms(planner, batch, strategy)
+        if planner.settings.classical_candidate:
+            needed_ms += cw_ms
+    return needed_ms <= available_ms * share
+
+
+def run_choice(
+    planner: LearnedPlanner,
+    instance: Instance,
+    batch: RoutingBatch,
+    choice: str,
+    budget: Budget,
+    refine: bool,
+    seed: int = 0,
+    reason: str | None = None,
+) -> Outcome:
+    """One choice of the value table as `auto` runs it: Clarke-Wright alone (`classical`), or
+    the choice's decoding with Clarke-Wright as a second start; the better start, refined to
+    the deadline when `refine`."""
+    strategy = choice_strategy(choice, seed)
+    if strategy is None:
+        return planner.classical_choice(instance, budget, refine, reason or "requested")
+    stages: list = []
+    context = DecodeContext(planner.policy, batch)
+    decode_budget = budget.split(planner.settings.max_greedy_share) if refine else budget
+    t0 = time.perf_counter()
+    decoded = strategy.decode(context, decode_budget.deadline)
+    stages.append(stage(decoded_label(decoded), t0, instance, decoded.trips, decoded.mission_time_s))
+    outcome = decoded_outcome(decoded, batch)
+    outcome.reason = reason
+    classical_s, cw_trips = _classical_start(planner, instance, budget, stages)
+    if classical_s < decoded.mission_time_s:
+        outcome = Outcome(
+            cw_trips,
+            "clarke-wright",
+            sectors=outcome.sectors,
+            reason=(reason + "; " if reason else "")
+            + f"Clarke-Wright's start ({classical_s:.1f} s) was shorter than {decoded_label(decoded)}'s "
+            f"({decoded.mission_time_s:.1f} s)",
+        )
     outcome.stages = stages
     return planner.refined(instance, outcome, budget) if refine else outcome
 

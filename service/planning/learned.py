@@ -35,14 +35,15 @@ from service.inference.decoding import (
 )
 from service.inference.onnx_policy import OnnxPolicy
 from service.inference.problems import RoutingBatch
-from service.planning.auto import plan_auto, predicted_ms
+from service.planning.auto import plan_auto, predicted_ms, run_choice
 from service.planning.classical import ClassicalPlanner
 from service.planning.costs import CostModel, calibrate
-from service.planning.incumbent import keep_the_better
+from service.planning.incumbent import plan_against_incumbent
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, decoded_label, decoded_outcome, stage
 from service.planning.result import ModelInfo, PlanResult
 from service.planning.start import plan_from_start
+from service.planning.value_table import ValueTable
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.refine import refine
 from service.timing import TIMING, Budget
@@ -63,6 +64,8 @@ class PlannerSettings:
     # auto skips a model whose manifest says its gap to Clarke-Wright on instances like the
     # request is above this (%): its start would only cost refinement time (None: always try it)
     policy_gap_limit_pct: float | None = 0.0
+    # auto chooses by the manifest's decoding-value table when it has one for these files
+    use_value_table: bool = True
 
     def __post_init__(self):
         if not 0.0 < self.search_share <= 1.0:
@@ -80,6 +83,8 @@ class LearnedPlanner:
         self.costs = CostModel()
         self.warmed_up = False
         self.classical = ClassicalPlanner(reason=None, refine_method=self.settings.refine_method)
+        table = ValueTable.from_manifest(policy.manifest) if self.settings.use_value_table else None
+        self.value_table: ValueTable | None = table
 
     @classmethod
     def load(
@@ -142,8 +147,10 @@ class LearnedPlanner:
         """A feasible ordered route within `budget` (see the module docstring); never worse than
         `options.incumbent`, repaired."""
         if options.incumbent is not None:
-            result = self.plan(instance, replace(options, incumbent=None), budget)
-            return keep_the_better(instance, result, options.incumbent)
+            fresh = replace(options, incumbent=None)
+            return plan_against_incumbent(
+                lambda left: self.plan(instance, fresh, left), instance, budget, options.incumbent
+            )
         if instance.start is not None:
             return plan_from_start(
                 lambda base, left: self.plan(base, replace(options, incumbent=None), left),
@@ -167,6 +174,17 @@ class LearnedPlanner:
                 outcome = self.fallback(instance, inner, refine_classical, str(err))
         rescue = self.classical._rescue(instance)
         return outcome.result(instance, started, budget, options.decoding, self.model, rescue)
+
+    def plan_choice(
+        self, instance: Instance, choice: str, budget: Budget, refine: bool = True, seed: int = 0
+    ) -> PlanResult:
+        """One choice of the decoding-value table (`service.planning.value_table.CHOICES`) run
+        as `auto` runs it, through the same deadline and result path (the table's measurements)."""
+        started = time.perf_counter()
+        inner = budget.less_ms(TIMING.plan_reserve_ms(instance.n_points, budget.total_ms))
+        outcome = run_choice(self, instance, self.batch_for(instance), choice, inner, refine, seed)
+        rescue = self.classical._rescue(instance)
+        return outcome.result(instance, started, budget, "auto", self.model, rescue)
 
     def plan_classical(self, instance: Instance, budget: Budget, refine_trips: bool = True) -> PlanResult:
         """Clarke-Wright (+ refine) through the same deadline and result path (benchmarks, tests)."""

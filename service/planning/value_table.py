@@ -1,0 +1,151 @@
+"""The decoding-value table: what each way of starting a plan is worth, measured on held-out
+instances, that `auto` chooses by.
+
+A *choice* is one way `auto` can start: `classical` (Clarke-Wright), or one policy decoding
+(`CHOICES`: greedy, multistart with and without the 8 symmetric transforms, sampling and beam
+search at two widths each) with Clarke-Wright's start as a second candidate, the better of the
+two then refined to the deadline. `uav-route bench --suite value --record-in <manifest>`
+(benchmarks/decoding_value.py) runs every choice through `auto`'s own path on held-out
+instances per size band and range band and stores, under the manifest's `decoding_value` key:
+
+- per choice, the start alone: its median wall time (ms) and mean gap (%);
+- per choice and total budget (`budgets_ms`), the mean gap of the refined answer, null where
+  the cost model said the choice does not fit that budget;
+
+each gap being mission time / the best found for that instance by any choice at any budget
+- 1. The table counts only with the sha256 of the ONNX files it was measured on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from service.inference.decoding import BeamSearch, Greedy, Multistart, Sampling
+
+CLASSICAL = "classical"
+
+
+def _strategies(seed: int) -> dict[str, Any]:
+    return {
+        "greedy": Greedy(),
+        "multistart": Multistart(augment=False),
+        "multistart-x8": Multistart(augment=True),
+        "sampling-64": Sampling(samples=64, seed=seed),
+        "sampling-256": Sampling(samples=256, seed=seed),
+        "beam-4": BeamSearch(beam_width=4),
+        "beam-16": BeamSearch(beam_width=16),
+    }
+
+
+CHOICES: tuple[str, ...] = (CLASSICAL, *_strategies(0))
+
+
+def choice_strategy(choice: str, seed: int = 0):
+    """The policy decoding of `choice` (None for `classical`); ValueError for an unknown name."""
+    if choice == CLASSICAL:
+        return None
+    strategies = _strategies(seed)
+    if choice not in strategies:
+        raise ValueError(f"unknown decoding choice {choice!r}; choose from {', '.join(CHOICES)}")
+    return strategies[choice]
+
+
+@dataclass(frozen=True)
+class ChoiceValue:
+    """One choice's measured figures in one band."""
+
+    start_ms: float | None  # median wall time of the start alone
+    start_gap_pct: float | None  # mean gap of the start alone (no refinement)
+    refined_gap_pct: tuple[float | None, ...]  # mean gap refined, at the table's budgets_ms
+
+
+@dataclass(frozen=True)
+class Band:
+    """A size band (its measured n) and range band (the R/s span of its instances)."""
+
+    n: int
+    range_norm_min: float
+    range_norm_max: float
+    instances: int
+    choices: dict[str, ChoiceValue]
+
+    @property
+    def label(self) -> str:
+        return f"n = {self.n}, R/s {self.range_norm_min:.2f}-{self.range_norm_max:.2f}"
+
+
+@dataclass(frozen=True)
+class Expected:
+    """A choice's expected gap (%) for a request, and the figure it was read from."""
+
+    choice: str
+    gap_pct: float
+    at: str  # "start" or "<budget> ms"
+
+
+@dataclass(frozen=True)
+class ValueTable:
+    budgets_ms: tuple[float, ...]
+    bands: tuple[Band, ...]
+
+    @classmethod
+    def from_manifest(cls, manifest: dict[str, Any]) -> ValueTable | None:
+        """The manifest's `decoding_value` table, or None when absent or measured on other files."""
+        recorded = manifest.get("decoding_value") or {}
+        files = manifest.get("files") or {}
+        measured_on = recorded.get("files_sha256") or {}
+        if not measured_on or any(
+            (files.get(name) or {}).get("sha256") != h for name, h in measured_on.items()
+        ):
+            return None
+        budgets = tuple(float(b) for b in recorded.get("budgets_ms", ()))
+        bands = []
+        for entry in recorded.get("bands", ()):
+            choices = {
+                name: ChoiceValue(
+                    figures.get("start_ms"),
+                    figures.get("start_gap_pct"),
+                    tuple(figures.get("refined_gap_pct") or (None,) * len(budgets)),
+                )
+                for name, figures in entry["choices"].items()
+                if name in CHOICES
+            }
+            bands.append(
+                Band(
+                    int(entry["n"]),
+                    float(entry["range_norm_min"]),
+                    float(entry["range_norm_max"]),
+                    int(entry["instances"]),
+                    choices,
+                )
+            )
+        if not budgets or not bands:
+            return None
+        return cls(budgets, tuple(bands))
+
+    def band_for(self, n_points: int, range_norm: float) -> Band:
+        """The band nearest the request: first the range span nearest R/s (0 inside it, else
+        the distance in log R/s), then the size nearest n in log n."""
+
+        def span_distance(band: Band) -> float:
+            r = math.log(max(range_norm, 1e-9))
+            lo, hi = math.log(band.range_norm_min), math.log(band.range_norm_max)
+            return max(lo - r, 0.0, r - hi)
+
+        nearest_span = min(span_distance(b) for b in self.bands)
+        candidates = [b for b in self.bands if span_distance(b) <= nearest_span + 1e-12]
+        return min(candidates, key=lambda b: abs(math.log(b.n) - math.log(max(n_points, 1))))
+
+    def expected(self, band: Band, choice: str, budget_ms: float, refine: bool) -> Expected | None:
+        """The choice's expected gap: the start's when not refined; else the refined gap at the
+        largest measured budget not above `budget_ms` (the smallest when all are above it)."""
+        value = band.choices.get(choice)
+        if value is None:
+            return None
+        if not refine:
+            return None if value.start_gap_pct is None else Expected(choice, value.start_gap_pct, "start")
+        at = max((i for i, b in enumerate(self.budgets_ms) if b <= budget_ms), default=0)
+        gap = value.refined_gap_pct[at] if at < len(value.refined_gap_pct) else None
+        return None if gap is None else Expected(choice, gap, f"{self.budgets_ms[at]:g} ms")
