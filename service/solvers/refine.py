@@ -43,7 +43,10 @@ def refine(
         raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
     if method == "pyvrp":
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
-    improved = local_search(instance, trips, _local_search_deadline(instance, deadline, method), seed=seed)
+    search_deadline = _local_search_deadline(instance, deadline, method)
+    if search_deadline is None:  # decided once: PyVRP alone, not checked again a moment later
+        return refine_with_pyvrp(instance, trips, deadline, seed, patience_s, worthwhile=True)
+    improved = local_search(instance, trips, search_deadline, seed=seed)
     if method == "auto":
         setup = None
         if cold_start_pays(instance, deadline):
@@ -63,6 +66,7 @@ def refine_with_pyvrp(
     patience_s: float | None = None,
     setup=None,
     ordered: bool = False,
+    worthwhile: bool = False,
 ) -> list[list[int]]:
     """Seed PyVRP with `trips`, run it until `deadline`; the better (mission time) of seed and
     result, ordered by `order_trips` (`ordered`: the trips already are; not done again).
@@ -70,14 +74,14 @@ def refine_with_pyvrp(
     PyVRP's search stops `pyvrp_overrun_s` before the deadline, or earlier when its
     slowest pass so far would run past that (`run_pyvrp(look_ahead=True)`), or after
     `patience_s` without a better route (None: never). When too little time is left to
-    set PyVRP up, the seed comes back unchanged. `setup` (pyvrp_adapter.PyvrpSetup)
-    reuses an earlier run's PyVRP data and local search.
+    set PyVRP up, the seed comes back unchanged (`worthwhile`: the caller has just decided it
+    is). `setup` (pyvrp_adapter.PyvrpSetup) reuses an earlier run's PyVRP data and local search.
     """
     from service.solvers.pyvrp_adapter import run_pyvrp
 
     seed_trips = [list(t) for t in trips] if ordered else order_trips(instance, trips)
     search_deadline = pyvrp_stop(instance, deadline)
-    if not pyvrp_worthwhile(instance, search_deadline):
+    if not worthwhile and not pyvrp_worthwhile(instance, search_deadline):
         return seed_trips
     run = run_pyvrp(
         instance,
@@ -117,17 +121,21 @@ def pyvrp_worthwhile(instance: Instance, deadline: float) -> bool:
     return deadline - time.perf_counter() > 2.0 * pyvrp_setup_s(instance.n_points) and not cancelled()
 
 
-def _local_search_deadline(instance: Instance, deadline: float, method: str) -> float:
+def _local_search_deadline(instance: Instance, deadline: float, method: str) -> float | None:
     """When our local search must stop. For "auto" up to `TIMING.pyvrp_setup_small_max_points`
     points, and whenever PyVRP fits at all, `TIMING.local_search_leaves_pyvrp_setups` PyVRP
-    set-ups before PyVRP's stop; otherwise (and for "numpy") at `deadline`."""
+    set-ups before PyVRP's stop, or None (PyVRP alone) when that would leave our search less
+    than one set-up's time; otherwise (and for "numpy") at `deadline`."""
     n = instance.n_points
     if method != "auto" or n > TIMING.pyvrp_setup_small_max_points:
         return deadline
     pyvrp_from = pyvrp_stop(instance, deadline)
     if not pyvrp_worthwhile(instance, pyvrp_from):
         return deadline  # PyVRP will not run: our search has it all
-    return pyvrp_from - TIMING.local_search_leaves_pyvrp_setups * pyvrp_setup_s(n)
+    stop = pyvrp_from - TIMING.local_search_leaves_pyvrp_setups * pyvrp_setup_s(n)
+    if stop - time.perf_counter() < pyvrp_setup_s(n):
+        return None  # too little time for both: PyVRP alone
+    return stop
 
 
 def cold_start_pays(instance: Instance, deadline: float) -> bool:
