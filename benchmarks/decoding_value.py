@@ -336,9 +336,112 @@ def record(manifest_path: Path, entry: dict) -> None:
     manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
 
 
+CHECK_SETS = ("uniform-centre", "uniform-corner", "uniform-inside", "clustered")
+CHECK_SIZES = (20, 50, 100, 200)
+
+
+def check_rows(
+    planner, sizes, budgets_ms, per_set: int, presets=("paper", "limited"), log=print
+) -> list[dict]:
+    """`auto` against `auto` with the policy off (Clarke-Wright + refine through the same result
+    path, `plan_classical`) on the benchmark's own instances (indices 0.., never in the table),
+    the two back to back per instance and budget."""
+    from service.planning import PlanOptions
+
+    rows = []
+    for preset in presets:
+        for n in sizes:
+            for set_name in CHECK_SETS:
+                for index in range(per_set):
+                    bench = make_instance(set_name, n, index, preset)
+                    instance = bench.instance
+                    for budget_ms in budgets_ms:
+                        found = {}
+                        for method in ("auto", "policy-off"):
+                            # a fresh instance per call, as a request has (none inherits the other's caches)
+                            instance = make_instance(set_name, n, index, preset).instance
+                            t0 = time.perf_counter()
+                            if method == "auto":
+                                result = planner.plan(instance, PlanOptions(), Budget.start(budget_ms))
+                            else:
+                                result = planner.plan_classical(instance, Budget.start(budget_ms))
+                            wall_ms = (time.perf_counter() - t0) * 1000.0
+                            found[method] = (
+                                evaluate_route(instance, result.route).mission_time_s,
+                                wall_ms,
+                                result,
+                            )
+                        auto_s, auto_ms, auto = found["auto"]
+                        off_s, off_ms, _ = found["policy-off"]
+                        rows.append(
+                            dict(
+                                preset=preset, n=n, instance=bench.key, budget_ms=budget_ms,
+                                auto_s=round(auto_s, 4), off_s=round(off_s, 4),
+                                auto_wall_ms=round(auto_ms, 2), off_wall_ms=round(off_ms, 2),
+                                strategy=auto.decoding.strategy, fallback=int(auto.decoding.fallback),
+                                policy_start=int(not auto.decoding.strategy.startswith("clarke-wright")),
+                            )
+                        )  # fmt: skip
+                log(f"value check: {preset} n={n} {set_name}: done")
+    return rows
+
+
+def check_markdown(rows: list[dict], header: list[str]) -> str:
+    lines = [
+        *header,
+        "",
+        "**auto against auto with the policy off (Clarke-Wright + refine), same instances and "
+        "budgets, back to back: mean of auto / off - 1 in % (negative: the policy helps), the share "
+        "of requests whose refined route started from the policy's decoding, fallbacks**",
+        "",
+        "| preset | n | budget ms | requests | auto vs off | auto better / worse | policy start | fallbacks | auto wall max ms |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    cells: dict[tuple, list[dict]] = defaultdict(list)
+    for row in rows:
+        cells[(row["preset"], row["n"], row["budget_ms"])].append(row)
+    for (preset, n, budget_ms), cell in cells.items():
+        ratio = statistics.fmean(r["auto_s"] / r["off_s"] - 1.0 for r in cell) * 100.0
+        better = sum(r["auto_s"] < r["off_s"] - 1e-9 for r in cell)
+        worse = sum(r["auto_s"] > r["off_s"] + 1e-9 for r in cell)
+        starts = sum(r["policy_start"] for r in cell)
+        fallbacks = sum(r["fallback"] for r in cell)
+        wall = max(r["auto_wall_ms"] for r in cell)
+        lines.append(
+            f"| {preset} | {n} | {budget_ms:g} | {len(cell)} | {ratio:+.2f} % | {better} / {worse} | "
+            f"{starts}/{len(cell)} | {fallbacks} | {wall:.0f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def run_check(args: argparse.Namespace, planner, out: Path, header: list[str]) -> int:
+    sizes = tuple(args.sizes) if args.sizes else CHECK_SIZES
+    budgets_ms = tuple(args.budgets) if args.budgets else BUDGETS_MS
+    rows = check_rows(planner, sizes, budgets_ms, args.per_band)
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "raw.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    markdown = check_markdown(rows, header)
+    (out / "results.md").write_text(markdown)
+    print(markdown)
+    return 0
+
+
 def add_value_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--per-band", type=int, default=4, help="instances per size and range band")
-    parser.add_argument("--record-in", default=None, help="manifest.json to store the table in")
+    parser.add_argument(
+        "--per-band",
+        type=int,
+        default=4,
+        help="`value`: instances per size and range band (with --check: per set)",
+    )
+    parser.add_argument("--record-in", default=None, help="`value`: manifest.json to store the table in")
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="`value`: auto against auto with the policy off on the benchmark's instances (out of the table's sample)",
+    )
 
 
 def run_value(args: argparse.Namespace, out: Path, command: str, machine: str, versions: str) -> int:
@@ -354,6 +457,20 @@ def run_value(args: argparse.Namespace, out: Path, command: str, machine: str, v
 
     model_dir = resolve_model_dir(Path(args.model_dir))
     started = time.time()
+    if args.check:
+        model = planner.model
+        header = [
+            "# Benchmark `value --check`: auto with and without the policy",
+            "",
+            f"- command: `{command}`",
+            f"- date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}",
+            f"- machine: {machine}; inference threads 1",
+            f"- policy: {model.name} version {model.version} (sha256 {(model.sha256 or '')[:12]}), "
+            f"decoding-value table {'present' if planner.value_table is not None else 'absent'}",
+            f"- instances: the benchmark's sets ({', '.join(CHECK_SETS)}) on the 7 km map, indices "
+            f"0-{args.per_band - 1} per set, presets paper and limited",
+        ]
+        return run_check(args, planner, out, header)
     rows = measure(planner, sizes, budgets_ms, args.per_band)
     add_gaps(rows)
     entry = table_entry(rows, budgets_ms, files_sha256(model_dir), command)

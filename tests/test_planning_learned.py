@@ -1,4 +1,7 @@
-"""LearnedPlanner: budgets, explicit overrides, the out-of-range fallback and the decomposition."""
+"""LearnedPlanner: budgets, explicit overrides, the out-of-range fallback and the decomposition.
+
+`auto` here runs the rule for a manifest without a decoding-value table (`use_value_table=False`);
+tests/test_value_table.py covers the table's rule."""
 
 from __future__ import annotations
 
@@ -27,7 +30,9 @@ DECODING_KEYS = {"strategy", "width", "compute_ms", "budget_ms", "refined", "fal
 @pytest.fixture(scope="module")
 def planner() -> LearnedPlanner:
     # whatever model is in checkpoints/: test the mechanisms, not its validation figures
-    planner = LearnedPlanner.load(MODEL_DIR, threads=1, settings=PlannerSettings(policy_gap_limit_pct=None))
+    planner = LearnedPlanner.load(
+        MODEL_DIR, threads=1, settings=PlannerSettings(policy_gap_limit_pct=None, use_value_table=False)
+    )
     planner.warm_up()
     return planner
 
@@ -175,7 +180,7 @@ def test_cost_model_predictions_grow_with_size():
 
 
 def test_auto_skips_a_model_whose_manifest_says_it_is_behind_clarke_wright(planner, monkeypatch):
-    strict = LearnedPlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0))
+    strict = LearnedPlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0, use_value_table=False))
     strict.costs = planner.costs
     instance = uniform_instance(60, 21)
     monkeypatch.delitem(planner.policy.manifest, "held_out", raising=False)  # the run's validation only
@@ -199,7 +204,7 @@ def test_auto_skips_a_model_whose_manifest_says_it_is_behind_clarke_wright(plann
 
 
 def test_auto_skips_greedy_alone_when_its_gap_is_behind_and_no_search_fits(planner, monkeypatch):
-    strict = LearnedPlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0))
+    strict = LearnedPlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0, use_value_table=False))
     strict.costs = planner.costs
     instance = uniform_instance(60, 22)
     monkeypatch.delitem(planner.policy.manifest, "held_out", raising=False)
@@ -216,7 +221,7 @@ def test_auto_skips_greedy_alone_when_its_gap_is_behind_and_no_search_fits(plann
 
 
 def test_auto_gates_the_model_on_the_held_out_set_in_the_requests_range(planner, monkeypatch):
-    strict = LearnedPlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0))
+    strict = LearnedPlanner(planner.policy, PlannerSettings(policy_gap_limit_pct=0.0, use_value_table=False))
     strict.costs = planner.costs
     instance = uniform_instance(20, 23)  # a 10 km square, the base at its centre
     range_norm = instance.max_trip_distance_m / instance.depot_distance_m.max()
