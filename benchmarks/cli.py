@@ -9,6 +9,8 @@ Suites set the defaults; every flag overrides its part:
 - `large`: the same for large missions: n = 500, 1000, uniform and clustered, greedy, auto,
   PyVRP, HGS, VROOM and ALNS at 100 and 300 ms, Clarke-Wright with and without our local
   search;
+- `large-short`: `large` with the base at a corner (uniform-corner, clustered-corner): short
+  trips, R/s about 2.0-2.4;
 - `quick`: a smoke run of `tables`: n = 20 and 50, one instance per cell, budgets 10 and
   50 ms, no 10 s runs;
 - `wall`: the service's latency in the caller's wall time: `uav-route serve` on loopback, one
@@ -19,7 +21,11 @@ Suites set the defaults; every flag overrides its part:
   preset, n = 20 to 200;
 - `online`: simulated missions whose points arrive and are cancelled in flight, re-planned from
   the UAV's state with `auto` at 100 ms, against the naive policy and a clairvoyant PyVRP bound
-  (benchmarks/online.py: --missions, --n-range, --known-fraction, --cancel-fraction, ...).
+  (benchmarks/online.py: --missions, --n-range, --known-fraction, --cancel-fraction, ...);
+- `value`: the decoding-value table `auto` chooses by: every way auto can start, alone and
+  refined at 10/50/200/1000 ms, on held-out instances per size and range band (`--record-in`
+  stores it in a manifest; `--check`: auto against auto with the policy off;
+  benchmarks/decoding_value.py).
 
 - `fleet`: fleets at one base (2-8 UAVs, 1 or 3 pads, n = 50-500), the fleet planner against
   round-robin at 200 ms and 1 s (benchmarks/fleet.py).
@@ -123,6 +129,9 @@ SUITES = {
         "long_instances": 0,
     },
 }
+SUITES["large-short"] = dict(  # the large suite with the base at a corner: short trips, R/s 2.0-2.4
+    SUITES["large"], sets=["uniform-corner", "clustered-corner"]
+)
 SUITES["value"] = {  # benchmarks/decoding_value.py: the decoding-value table auto chooses by
     "sizes": [20, 50, 100, 200, 500],
     "sets": ["uniform-corner", "uniform-inside", "uniform-centre", "clustered"],

@@ -13,7 +13,9 @@ Sets (the layouts and placements the policy is trained on, model_export/data.py)
 - `uniform-centre`, `uniform-corner`, `uniform-inside`: uniform points, the base at the
   centre, at a random corner, or uniform inside the square;
 - `clustered`: 2-7 Gaussian clusters (centres uniform in the middle 80 %, spread 2-12 %
-  of the side, clipped to the square), the base at the centre.
+  of the side, clipped to the square), the base at the centre;
+- `clustered-corner`: clustered points drawn the same way (its own seeds), the base at a
+  random corner (R/s about 2.0-2.4: the short-trip regime; not a training layout).
 
 Presets: `paper` (the default charger: the battery is full on arrival, hover time ~0)
 and `limited` (battery charge power capped at 87.6 W = 2C: every trip's recharge counts).
@@ -32,7 +34,7 @@ from service.core.instance import Instance
 
 SIDE_M = 7000.0
 BASE_SEED = 20261213
-SETS = ("uniform-centre", "uniform-corner", "uniform-inside", "clustered")
+SETS = ("uniform-centre", "uniform-corner", "uniform-inside", "clustered", "clustered-corner")
 PRESETS = {
     "paper": ChargerParams(),
     "limited": ChargerParams(max_charge_power_w=87.6),
@@ -75,7 +77,7 @@ def points_and_base(
         centres = rng.uniform(0.1, 0.9, (n_clusters, 2))
         spread = rng.uniform(0.02, 0.12)
         points = np.clip(centres[rng.integers(0, n_clusters, n)] + rng.normal(0.0, spread, (n, 2)), 0.0, 1.0)
-        placement = "centre"
+        placement = placement or "centre"
     if placement == "centre":
         base = np.array([0.5, 0.5])
     elif placement == "corner":

@@ -7,6 +7,7 @@ mkdir -p benchmarks/results && lscpu > benchmarks/results/lscpu.txt
 # `uav-route bench` writes into a fresh bench-results/ folder unless told: name the committed ones.
 $PY -m benchmarks --suite tables --out benchmarks/results/tables "$@"
 $PY -m benchmarks --suite large --out benchmarks/results/large "$@"
+$PY -m benchmarks --suite large-short --out benchmarks/results/large_short "$@"
 $PY -m benchmarks --suite policy --out benchmarks/results/policy "$@"
 $PY -m benchmarks --suite wall --out benchmarks/results/wall
 $PY benchmarks/load.py --out benchmarks/results/load
