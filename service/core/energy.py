@@ -79,6 +79,14 @@ class EnergyModel:
         """E_fly: energy harvested on a final leg of this horizontal length (vectorised)."""
         return self.charger.approach_harvest_j(final_leg_m, self.speed_mps, self.flight_power_w)
 
+    def landing_harvest_j(self, energy_no_harvest_j, final_leg_m):
+        """The harvest credited on a trip's final leg into this charger: E_fly, capped at a full
+        battery (min(E_fly, E_full - E_no_harvest)); vectorised."""
+        return np.minimum(
+            self.approach_harvest_j(final_leg_m),
+            self.battery_j - np.asarray(energy_no_harvest_j, dtype=np.float64),
+        )
+
     def recharge_s(self, spent_j, harvested_j):
         """Hover time to full after spending `spent_j` and harvesting `harvested_j` on the way in."""
         missing_j = np.maximum(0.0, np.asarray(spent_j, dtype=np.float64) - harvested_j)

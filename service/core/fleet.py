@@ -1,4 +1,5 @@
-"""Several UAVs sharing the charging pads at the base (PROBLEM.md section 7).
+"""Several UAVs sharing the charging pads at the base (PROBLEM.md section 7) and at further
+charging sites (section 8: `ChargingSite`, route index -(k+1) for site k).
 
 `FleetInstance` holds the shared points, the UAVs (each with an id, its own `UavParams` and an
 optional start) and the number of pads at the base. `evaluate_fleet` is the independent fleet
@@ -21,12 +22,23 @@ from service.core.fleet_evaluate import (
     evaluate_fleet,
     fleet_route_problems,
 )
-from service.core.fleet_instance import OBJECTIVES, FleetError, FleetInstance, FleetUav
+from service.core.fleet_instance import (
+    BASE_SITE_ID,
+    OBJECTIVES,
+    ChargingSite,
+    FleetError,
+    FleetInstance,
+    FleetUav,
+    node_site,
+    site_node,
+)
 from service.core.fleet_pads import TIME_TOL_S, PadUse, schedule_problems, simulate_pads
 
 __all__ = [
+    "BASE_SITE_ID",
     "OBJECTIVES",
     "TIME_TOL_S",
+    "ChargingSite",
     "FleetError",
     "FleetEvaluation",
     "FleetInstance",
@@ -35,6 +47,8 @@ __all__ = [
     "UavFigures",
     "evaluate_fleet",
     "fleet_route_problems",
+    "node_site",
     "schedule_problems",
     "simulate_pads",
+    "site_node",
 ]

@@ -1,9 +1,11 @@
-"""The independent fleet evaluator (PROBLEM.md section 7).
+"""The independent fleet evaluator (PROBLEM.md sections 7, 8).
 
-Each UAV's route is checked and costed by the single-UAV evaluator on a per-UAV `Instance` (the
-base and that UAV's points), then the pad schedule is simulated (`fleet_pads.simulate_pads`) and
-checked (`fleet_pads.schedule_problems`). It reports waits, finish times, the makespan and the
-total.
+At one charging site each UAV's route is checked and costed by the single-UAV evaluator on a
+per-UAV `Instance` (the base and that UAV's points). With several sites (section 8) each trip is
+recomputed from its departure site (or start) to its landing site with the landing site's charger
+(`EnergyModel` of that site: flight energy, harvest on the final leg, recharge). Then the pad
+schedule is simulated per site (`fleet_pads.simulate_pads`) and checked
+(`fleet_pads.schedule_problems`). It reports waits, finish times, the makespan and the total.
 """
 
 from __future__ import annotations
@@ -19,8 +21,9 @@ from service.core.evaluate import (
     TripFigures,
     evaluate_route,
 )
-from service.core.fleet_instance import FleetInstance
+from service.core.fleet_instance import FleetInstance, node_site, site_node
 from service.core.fleet_pads import PadUse, schedule_problems, simulate_pads
+from service.core.instance import FEASIBILITY_RTOL
 from service.core.start import START_NODE
 
 
@@ -34,6 +37,7 @@ class UavFigures:
     wait_s: tuple[float, ...]  # per trip: waiting for a pad after it returns (0 when none needed)
     charge_start_s: tuple[float, ...]  # per trip: when its recharge starts (nan: no recharge counted)
     finish_s: float
+    trip_sites: tuple[tuple[int, int], ...] = ()  # per trip: (departure site or -1 the start, landing site)
 
     @property
     def total_wait_s(self) -> float:
@@ -140,6 +144,124 @@ def _evaluate_uav(fleet: FleetInstance, i: int, route) -> RouteEvaluation:
     )
 
 
+def _is_site(fleet: FleetInstance, x: int) -> bool:
+    return x == 0 or (x <= -2 and node_site(x) < fleet.n_sites)
+
+
+def _split_site_route(fleet: FleetInstance, i: int, r: list[int]) -> list[tuple[int, list[int], int]]:
+    """UAV i's route over several sites as trips (departure node: a site index or -1, points,
+    landing site); raises InfeasibleRouteError for a malformed route (section 8)."""
+    first = START_NODE if fleet.uavs[i].start is not None else 0
+    name = f"uavs[{i}] ({fleet.uavs[i].id})"
+    if not r or r[0] != first:
+        raise InfeasibleRouteError([f"{name}: the route must start at {first}"])
+    if r == [0]:
+        return []
+    trips, origin, points = [], r[0], []
+    for x in r[1:]:
+        if _is_site(fleet, x):
+            if not points and origin != START_NODE and node_site(origin) == node_site(x):
+                raise InfeasibleRouteError([f"{name}: site {x} twice in a row (an empty trip)"])
+            trips.append((origin, points, node_site(x)))
+            origin, points = x, []
+        elif 1 <= x <= fleet.n_points:
+            points.append(x)
+        else:
+            raise InfeasibleRouteError([f"{name}: index {x} is neither a site nor a task point"])
+    if points or not trips:
+        raise InfeasibleRouteError([f"{name}: the route must end at a charging site"])
+    visited = [p for _, pts, _ in trips for p in pts]
+    if len(set(visited)) != len(visited):
+        raise InfeasibleRouteError([f"{name}: points visited twice"])
+    return trips
+
+
+def _evaluate_uav_sites(fleet: FleetInstance, i: int, route) -> tuple[RouteEvaluation, list[tuple[int, int]]]:
+    """UAV i's route over several sites (section 8), trip by trip: the flight energy, task hovers and
+    safety rule of sections 4 and 6, the harvest on the final leg and the recharge at the landing
+    site with that site's charger. Returns the evaluation and each trip's (departure, landing) sites."""
+    r = [int(x) for x in route]
+    trips = _split_site_route(fleet, i, r)
+    start = fleet.uavs[i].start
+    energy = fleet.energy(i)
+    e_full = energy.battery_j
+    site_xy = fleet.site_xy_m
+    hover_m = fleet.hover_m(i)
+    leg_rows: list[tuple] = []
+    figures, recharges, problems, sites = [], [], [], []
+    for k, (origin, points, land) in enumerate(trips):
+        at_start = origin == START_NODE
+        origin_xy = start.position_m if at_start else site_xy[node_site(origin)]
+        xy = np.vstack([origin_xy[None, :], fleet.coords_m[points].reshape(-1, 2), site_xy[land][None, :]])
+        leg_m = np.hypot(*(xy[1:] - xy[:-1]).T)
+        hover_at = np.r_[hover_m[points], 0.0]
+        soc = start.soc if at_start else 1.0
+        limit_m = energy.trip_range_m(soc) if at_start else energy.max_trip_distance_m
+        need_m = float(leg_m.sum() + hover_at.sum())
+        if need_m > limit_m * (1.0 + FEASIBILITY_RTOL):
+            problems.append(
+                f"uavs[{i}] ({fleet.uavs[i].id}): trip {k} is {need_m:.3f} m with its task hovers, longer "
+                f"than the safe range {limit_m:.3f} m"
+            )
+            continue
+        spent_j = energy.flight_energy_j(leg_m) + energy.flight_energy_j(hover_at)
+        depart_j = soc * e_full - (np.cumsum(spent_j) - spent_j)
+        no_harvest_j = depart_j - energy.flight_energy_j(leg_m)
+        landing = fleet.energy(i, land)  # the landing site's charger
+        gain = float(landing.landing_harvest_j(no_harvest_j[-1], leg_m[-1]))
+        arrive_j = no_harvest_j.copy()
+        arrive_j[-1] += gain
+        recharge = float(landing.recharge_s(e_full - arrive_j[-1], 0.0))
+        nodes = [origin, *points, site_node(land)]
+        for a in range(len(leg_m)):
+            leg_rows.append(
+                (
+                    nodes[a],
+                    nodes[a + 1],
+                    float(leg_m[a]),
+                    float(energy.flight_time_s(leg_m[a])),
+                    float(depart_j[a] / e_full),
+                    float(arrive_j[a] / e_full),
+                    gain if a == len(leg_m) - 1 else 0.0,
+                )
+            )
+        distance = float(leg_m.sum())
+        figures.append(
+            TripFigures(
+                list(points),
+                distance,
+                float(energy.flight_time_s(distance)),
+                float(arrive_j[-1] / e_full),
+                recharge,
+            )
+        )
+        recharges.append(recharge)
+        sites.append((START_NODE if at_start else node_site(origin), land))
+    if problems:
+        raise InfeasibleRouteError(problems)
+    cols = list(zip(*leg_rows)) if leg_rows else [()] * 7
+    legs = LegFigures(
+        np.array(cols[0], dtype=np.int64),
+        np.array(cols[1], dtype=np.int64),
+        *(np.array(c, dtype=np.float64) for c in cols[2:]),
+    )
+    distance_m = float(sum(t.distance_m for t in figures))
+    counted = float(energy.counted_recharge_s(np.array(recharges))) if recharges else 0.0
+    visited = [p for t in figures for p in t.points]
+    task_hover = 0.0 if fleet.hover_s is None or not visited else float(fleet.hover_s[visited].sum())
+    evaluation = RouteEvaluation(
+        r,
+        legs,
+        figures,
+        distance_m,
+        float(energy.flight_time_s(distance_m)),
+        counted,
+        recharges[-1] if recharges else 0.0,
+        task_hover,
+    )
+    return evaluation, sites
+
+
 def fleet_route_problems(fleet: FleetInstance, routes) -> list[str]:
     """Every rule the routes break, each UAV's by the single-UAV rules, plus the coverage rules."""
     try:
@@ -157,7 +279,10 @@ def _evaluate_all(fleet: FleetInstance, routes) -> list[RouteEvaluation]:
     evaluations = []
     for i, route in enumerate(routes):
         try:
-            evaluations.append(_evaluate_uav(fleet, i, route))
+            if fleet.sites:
+                evaluations.append(_evaluate_uav_sites(fleet, i, route))
+            else:
+                evaluations.append(_evaluate_uav(fleet, i, route))
         except InfeasibleRouteError as err:
             problems.extend(err.problems)
     counts = np.zeros(fleet.n_points + 1, dtype=np.int64)
@@ -188,29 +313,49 @@ def _trip_durations(fleet: FleetInstance, ev: RouteEvaluation) -> tuple[list[flo
 
 
 def evaluate_fleet(fleet: FleetInstance, routes) -> FleetEvaluation:
-    """Check and cost one route per UAV (in `fleet.uavs` order, global indices); raises
-    InfeasibleRouteError listing every broken rule."""
-    evaluations = _evaluate_all(fleet, routes)
+    """Check and cost one route per UAV (in `fleet.uavs` order, global indices; with several sites,
+    site k >= 1 is index -(k+1)); raises InfeasibleRouteError listing every broken rule."""
+    evaluated = _evaluate_all(fleet, routes)
+    if fleet.sites:
+        evaluations = [ev for ev, _ in evaluated]
+        trip_sites = [tuple(s) for _, s in evaluated]
+        pads = fleet.site_pads
+    else:
+        evaluations = evaluated
+        trip_sites = [
+            tuple(
+                (START_NODE if k == 0 and fleet.uavs[u].start is not None else 0, 0)
+                for k in range(len(ev.trips))
+            )
+            for u, ev in enumerate(evaluations)
+        ]
+        pads = fleet.pads
     durations = [_trip_durations(fleet, ev) for ev in evaluations]
     away = [d[0] for d in durations]
     charge = [d[1] for d in durations]
-    waits, starts, pad_of, finish = simulate_pads(fleet.pads, away, charge)
+    landing = [[land for _, land in sites] for sites in trip_sites]
+    waits, starts, pad_of, finish = simulate_pads(pads, away, charge, landing if fleet.sites else None)
     timeline: list[PadUse] = []
     figures = []
     for u, ev in enumerate(evaluations):
         t = 0.0
         for k in range(len(away[u])):
-            timeline.append(PadUse(u, "flight", k, t, t + away[u][k]))
+            site = landing[u][k]
+            timeline.append(PadUse(u, "flight", k, t, t + away[u][k], site=site))
             t += away[u][k]
             if charge[u][k] > 0.0:
                 if waits[u][k] > 0.0:
-                    timeline.append(PadUse(u, "wait", k, t, starts[u][k]))
+                    timeline.append(PadUse(u, "wait", k, t, starts[u][k], site=site))
                 timeline.append(
-                    PadUse(u, "charge", k, starts[u][k], starts[u][k] + charge[u][k], pad_of[u][k])
+                    PadUse(u, "charge", k, starts[u][k], starts[u][k] + charge[u][k], pad_of[u][k], site)
                 )
                 t = starts[u][k] + charge[u][k]
-        figures.append(UavFigures(u, fleet.uavs[u].id, ev, tuple(waits[u]), tuple(starts[u]), finish[u]))
-    problems = schedule_problems(fleet.pads, timeline)
+        figures.append(
+            UavFigures(
+                u, fleet.uavs[u].id, ev, tuple(waits[u]), tuple(starts[u]), finish[u], tuple(trip_sites[u])
+            )
+        )
+    problems = schedule_problems(pads, timeline)
     if problems:
         raise InfeasibleRouteError(problems)
     timeline.sort(key=lambda e: (e.start_s, e.uav, e.trip))

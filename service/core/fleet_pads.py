@@ -1,10 +1,10 @@
-"""The charging pads at the base (PROBLEM.md section 7): the schedule and its checks.
+"""The charging pads (PROBLEM.md sections 7, 8): the schedule and its checks, per charging site.
 
 `simulate_pads` is the first-come-first-served pad schedule, event by event (by arrival time at
-the base, ties by the UAV's place in the list; a UAV that finds every pad busy waits landed,
-spending no energy). `schedule_problems` checks a timeline of `PadUse`: never more UAVs charging
-than pads at any instant, nobody waiting while a pad is free, nobody served before an earlier
-arrival.
+the landing site, ties by the UAV's place in the list; a UAV that finds every pad of its site busy
+waits landed, spending no energy). `schedule_problems` checks a timeline of `PadUse`, site by
+site: never more UAVs charging than pads at any instant, nobody waiting while a pad is free,
+nobody served before an earlier arrival. With one site (an int `pads`) it is exactly section 7.
 """
 
 from __future__ import annotations
@@ -13,13 +13,16 @@ import heapq
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 TIME_TOL_S = 1e-6  # slack of the schedule checks (sums of floats in another order)
 
 
 @dataclass(frozen=True)
 class PadUse:
     """One stretch of a UAV's day: `kind` is "flight" (a trip, task hovers included), "wait" (landed,
-    every pad busy) or "charge" (hovering over pad `pad`)."""
+    every pad busy) or "charge" (hovering over pad `pad`); `site` is the charging site the flight
+    lands at, the wait and the charge happen at (0: the base)."""
 
     uav: int
     kind: str
@@ -27,15 +30,22 @@ class PadUse:
     start_s: float
     end_s: float
     pad: int | None = None
+    site: int = 0
 
 
-def simulate_pads(pads: int, away: list[list[float]], charge: list[list[float]]):
-    """The first-come-first-served pad schedule (section 7): UAV u flies away[u][k], lands, waits for
-    a pad when charge[u][k] > 0 and every pad is busy, charges, departs on trip k+1. Returns per UAV
-    (wait per trip, charge start per trip, pad per trip, finish time)."""
+def simulate_pads(pads, away: list[list[float]], charge: list[list[float]], sites=None):
+    """The first-come-first-served pad schedule (sections 7, 8): UAV u flies away[u][k], lands at
+    site sites[u][k] (None: every trip at the base), waits for a pad of that site when
+    charge[u][k] > 0 and every pad there is busy, charges, departs on trip k+1. `pads`: the base's
+    pads, or the pads per site. Returns per UAV (wait per trip, charge start per trip, pad per trip
+    (numbered within its site), finish time)."""
     n = len(away)
-    free = [(0.0, p) for p in range(pads)]  # (free from, pad)
-    heapq.heapify(free)
+    per_site = [pads] if isinstance(pads, (int, np.integer)) else list(pads)
+    frees = []
+    for count in per_site:
+        free = [(0.0, p) for p in range(count)]  # (free from, pad)
+        heapq.heapify(free)
+        frees.append(free)
     waits = [[0.0] * len(a) for a in away]
     starts = [[math.nan] * len(a) for a in away]
     pad_of: list[list[int | None]] = [[None] * len(a) for a in away]
@@ -47,6 +57,7 @@ def simulate_pads(pads: int, away: list[list[float]], charge: list[list[float]])
         c = charge[u][k]
         leave = arrive
         if c > 0.0:
+            free = frees[0 if sites is None else sites[u][k]]
             free_at, pad = heapq.heappop(free)
             begin = max(arrive, free_at)
             waits[u][k] = begin - arrive
@@ -61,9 +72,20 @@ def simulate_pads(pads: int, away: list[list[float]], charge: list[list[float]])
     return waits, starts, pad_of, finish
 
 
-def schedule_problems(pads: int, timeline) -> list[str]:
+def schedule_problems(pads, timeline) -> list[str]:
     """The pad rules of section 7 on a timeline: at most `pads` UAVs charging at any instant, a pad
-    charges one UAV at a time, no UAV waits while a pad is free, arrivals are served in order."""
+    charges one UAV at a time, no UAV waits while a pad is free, arrivals are served in order.
+    With the pads per site (a sequence, section 8) the rules hold at every site separately."""
+    if isinstance(pads, (int, np.integer)):
+        return _site_problems(int(pads), timeline)
+    problems = []
+    for k, count in enumerate(pads):
+        here = [e for e in timeline if e.site == k]
+        problems.extend(f"site {k}: {p}" for p in _site_problems(int(count), here))
+    return problems
+
+
+def _site_problems(pads: int, timeline) -> list[str]:
     problems = []
     charges = [e for e in timeline if e.kind == "charge"]
     points = sorted(
