@@ -16,6 +16,9 @@
 
 `round_robin_plan` is the naive baseline: one route, its trips dealt out in turn.
 
+With several charging sites (section 8) `plan_fleet` is `fleet_sites.plan_fleet_sites`: trips per
+site, a dynamic programme over the sites per UAV (landing sites, ferries), the same search.
+
 Trips live in `fleet_trips`, the scheduling in `fleet_schedule`, the local search in
 `fleet_search`; this module is the planner entry (and re-exports `plan_trips`, `capped_fleet`).
 """
@@ -33,6 +36,7 @@ from service.core.instance import InstanceError
 from service.planning.classical import ClassicalPlanner
 from service.planning.fleet_schedule import Scheduler, State, dealt_routes
 from service.planning.fleet_search import LocalSearch
+from service.planning.fleet_sites import SiteSearch, plan_fleet_sites, plan_site_trips
 from service.planning.fleet_trips import capped_fleet, plan_trips, type_key
 from service.planning.options import PlanOptions
 from service.planning.planner import Planner
@@ -106,8 +110,26 @@ def _capped_candidates(fleet: FleetInstance, scheduler: Scheduler, budget: Budge
 def plan_fleet(
     fleet: FleetInstance, planner: Planner, options: PlanOptions, budget: Budget, search: bool = True
 ) -> FleetPlan:
-    """Routes for every UAV within `budget`; every answer passes `evaluate_fleet`."""
+    """Routes for every UAV within `budget`; every answer passes `evaluate_fleet`. With several
+    charging sites (PROBLEM.md section 8) the plan is `fleet_sites.plan_fleet_sites`."""
     started = time.perf_counter()
+    if fleet.sites:
+
+        def base_plan(alone: FleetInstance, share: Budget) -> FleetPlan:
+            return plan_fleet(alone, planner, options, share, search=False)
+
+        routes, cost, strategy, timed, _ = plan_fleet_sites(
+            fleet, planner, options, budget, search, base_plan
+        )
+        return FleetPlan(
+            routes,
+            cost,
+            strategy,
+            (time.perf_counter() - started) * 1000.0,
+            budget.total_ms,
+            [Stage(name, ms, float(value)) for name, ms, value in timed],
+            getattr(planner, "model", None),
+        )
     t0 = started
     trips = plan_trips(fleet, planner, options, budget.split(TRIP_SHARE[0 if fleet.n_uavs <= 2 else 1]))
     scheduler = LocalSearch(fleet)
@@ -153,8 +175,13 @@ def round_robin_plan(
     """The naive split: plan one route, deal its trips out to the UAVs in turn (each UAV flies its
     trips in the order dealt, a UAV with a start goes home first)."""
     started = time.perf_counter()
-    trips = plan_trips(fleet, planner, options, budget)
-    routes = dealt_routes(Scheduler(fleet), [tuple(t) for t in trips])
+    if fleet.sites:
+        trips = plan_site_trips(fleet, planner, options, budget)
+        scheduler = SiteSearch(fleet)
+        routes = scheduler.routes(scheduler.round_robin(trips))
+    else:
+        trips = plan_trips(fleet, planner, options, budget)
+        routes = dealt_routes(Scheduler(fleet), [tuple(t) for t in trips])
     cost = evaluate_fleet(fleet, routes).cost
     return FleetPlan(
         routes,

@@ -9,7 +9,7 @@ list scheduling and round-robin. `dealt_routes` is the naive baseline's routes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -65,9 +65,10 @@ class State:
     trips: list[tuple[int, ...]]  # every trip (oriented), by id
     assign: list[list[int]]  # per UAV: trip ids flown from the base (ordered when costed)
     first: list[int | None]  # per UAV with a start: the trip id flown from the start (None: home)
+    land: dict[tuple[int, ...], int] = field(default_factory=dict)  # several sites: forced landings
 
     def copy(self) -> State:
-        return State(list(self.trips), [list(a) for a in self.assign], list(self.first))
+        return State(list(self.trips), [list(a) for a in self.assign], list(self.first), dict(self.land))
 
 
 class Scheduler:

@@ -25,13 +25,17 @@ class LocalSearch(Scheduler):
             improved = False
             _, finish = self.cost(s)
             order = sorted(range(self.fleet.n_uavs), key=lambda u: -finish[u])
-            for move in (self._moves, self._swaps, self._splits, self._points, self._starts):
+            for move in self.neighbourhoods():
                 found = move(s, best, order, deadline)
                 if found is not None:
                     s, best = found
                     improved = True
                     break
         return s
+
+    def neighbourhoods(self) -> tuple:
+        """The moves tried in turn, each returning (state, key) of a first improvement or None."""
+        return (self._moves, self._swaps, self._splits, self._points, self._starts)
 
     def iterated_search(self, s: State, deadline: float, rng: np.random.Generator) -> State:
         """`search`, then kicks (one or two trips, mostly the critical UAV's, to random UAVs that can
