@@ -359,6 +359,15 @@ components:
           - type: 'null'
           default: null
           title: Coordinates
+        sites:
+          anyOf:
+          - items:
+              $ref: '#/components/schemas/SiteOut'
+            type: array
+          - type: 'null'
+          default: null
+          description: 'with `chargers`: every charging site, the base first (PROBLEM.md section 8)'
+          title: Sites
         geojson:
           anyOf:
           - additionalProperties: true
@@ -407,6 +416,20 @@ components:
           - type: 'null'
           description: 'when its recharge starts on a pad (null: no recharge needed or counted)'
           title: Charge Start S
+        from_site:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: 'with `chargers`: the id of the site the trip departs from (null: the UAV''s start)'
+          title: From Site
+        to_site:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: 'with `chargers`: the id of the site it lands at'
+          title: To Site
       required:
       - points
       - distance_m
@@ -562,6 +585,87 @@ components:
       required:
       - id
       title: FleetUavSpec
+      type: object
+    LatLonChargingSite:
+      additionalProperties: false
+      description: A charging site in WGS84 degrees.
+      properties:
+        id:
+          description: unique among the sites; not `base`
+          maxLength: 200
+          minLength: 1
+          title: Id
+          type: string
+        pads:
+          default: 1
+          description: UAVs charged at once at this site
+          maximum: 1000
+          minimum: 1
+          title: Pads
+          type: integer
+        tx_power_dbw:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Tx Power Dbw
+        tx_gain_dbi:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Tx Gain Dbi
+        rx_gain_dbi:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Rx Gain Dbi
+        frequency_hz:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Frequency Hz
+        rf_dc_efficiency:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Rf Dc Efficiency
+        activation_power_dbw:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Activation Power Dbw
+        hover_height_m:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Hover Height M
+        max_charge_power_w:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Max Charge Power W
+        lat:
+          maximum: 90.0
+          minimum: -90.0
+          title: Lat
+          type: number
+        lon:
+          maximum: 180.0
+          minimum: -180.0
+          title: Lon
+          type: number
+      required:
+      - id
+      - lat
+      - lon
+      title: LatLonChargingSite
       type: object
     LatLonPoint:
       additionalProperties: false
@@ -909,6 +1013,21 @@ components:
           minimum: 1
           title: Pads
           type: integer
+        chargers:
+          anyOf:
+          - items:
+              anyOf:
+              - $ref: '#/components/schemas/XYChargingSite'
+              - $ref: '#/components/schemas/LatLonChargingSite'
+            maxItems: 50
+            minItems: 1
+            type: array
+          - type: 'null'
+          default: null
+          description: 'fleets: charging sites beyond the base (PROBLEM.md section 8), each with a unique
+            id, a position (the request''s coordinate kind), pads and charger fields; site k (1-based)
+            is route index -(k+1)'
+          title: Chargers
         objective:
           default: makespan
           description: 'fleets: minimise the last UAV''s finish (ties: total flight time), or the sum
@@ -1007,6 +1126,47 @@ components:
       - model
       title: RouteResponse
       type: object
+    SiteOut:
+      properties:
+        id:
+          description: '`base` for the base, else the request''s `chargers[k-1].id`'
+          title: Id
+          type: string
+        index:
+          description: 'its route index: 0 for the base, -(k+1) for site k >= 1'
+          title: Index
+          type: integer
+        pads:
+          title: Pads
+          type: integer
+        x:
+          description: metres east of the base
+          title: X
+          type: number
+        y:
+          description: metres north of the base
+          title: Y
+          type: number
+        lat:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Lat
+        lon:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Lon
+      required:
+      - id
+      - index
+      - pads
+      - x
+      - y
+      title: SiteOut
+      type: object
     TimelineOut:
       properties:
         uav:
@@ -1034,8 +1194,15 @@ components:
           - type: integer
           - type: 'null'
           default: null
-          description: 'charge: the pad used (0-based)'
+          description: 'charge: the pad used (0-based, within its site)'
           title: Pad
+        site:
+          anyOf:
+          - type: string
+          - type: 'null'
+          default: null
+          description: 'with `chargers`: the site a flight lands at, a wait or a charge happens at'
+          title: Site
       required:
       - uav
       - kind
@@ -1132,6 +1299,83 @@ components:
           default: null
           title: Hover Power W
       title: UavSpec
+      type: object
+    XYChargingSite:
+      additionalProperties: false
+      description: A charging site in the local metric frame (x east, y north, metres).
+      properties:
+        id:
+          description: unique among the sites; not `base`
+          maxLength: 200
+          minLength: 1
+          title: Id
+          type: string
+        pads:
+          default: 1
+          description: UAVs charged at once at this site
+          maximum: 1000
+          minimum: 1
+          title: Pads
+          type: integer
+        tx_power_dbw:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Tx Power Dbw
+        tx_gain_dbi:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Tx Gain Dbi
+        rx_gain_dbi:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Rx Gain Dbi
+        frequency_hz:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Frequency Hz
+        rf_dc_efficiency:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Rf Dc Efficiency
+        activation_power_dbw:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Activation Power Dbw
+        hover_height_m:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Hover Height M
+        max_charge_power_w:
+          anyOf:
+          - type: number
+          - type: 'null'
+          default: null
+          title: Max Charge Power W
+        x:
+          title: X
+          type: number
+        y:
+          title: Y
+          type: number
+      required:
+      - id
+      - x
+      - y
+      title: XYChargingSite
       type: object
     XYPoint:
       additionalProperties: false

@@ -92,7 +92,7 @@ def test_single_uav_response_unchanged(client):
         ),
         ({"uavs": [{"id": "a", "speed_mps": -1.0}]}, "uavs[0].speed_mps", []),
         ({"uavs": []}, "uavs", []),
-        ({"chargers": [{"id": "s", "pads": 2}]}, "chargers", []),
+        ({"chargers": [{"id": "s", "pads": 2}]}, "chargers[0]", []),  # a site without a position
     ],
 )
 def test_bad_fleets_are_422_naming_the_field(client, changes, field, points):

@@ -45,6 +45,12 @@ def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POI
         raise InstanceError(
             "uavs", "a fleet request (`uavs`) is planned by service.api.fleet, not as one UAV"
         )
+    if request.chargers is not None:  # several charging sites are a fleet's (PROBLEM.md section 8)
+        raise InstanceError(
+            "chargers",
+            "several charging sites need a fleet request: give `uavs` (a fleet of one: one entry) "
+            "in place of `uav`",
+        )
     check_points(request, max_points)
     geographic = isinstance(request.base, LatLonPoint)
     if request.start is not None and isinstance(request.start, LatLonStart) != geographic:

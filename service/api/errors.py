@@ -23,6 +23,8 @@ POINT_MODELS = {
     "LatLonPoint": ("lat", "lon"),
     "XYStart": ("x", "y"),
     "LatLonStart": ("lat", "lon"),
+    "XYChargingSite": ("x", "y"),
+    "LatLonChargingSite": ("lat", "lon"),
 }
 STRUCTURAL_ERRORS = {"missing", "extra_forbidden"}
 MAX_DETAILS = 50

@@ -1,7 +1,9 @@
 """POST /route with `uavs`: the request as a FleetInstance, planned, re-checked, as a FleetResponse.
 
-PROBLEM.md section 7 and docs/API.md ("Fleets"). `service.api.routes` hands a request with `uavs`
-here; a request with `uav` alone never comes here (its response is unchanged).
+PROBLEM.md sections 7 and 8 and docs/API.md ("Fleets"). `service.api.routes` hands a request with
+`uavs` here; a request with `uav` alone never comes here (its response is unchanged). With
+`chargers` (several charging sites) the body adds `sites`, each trip's `from_site` / `to_site` and
+each timeline entry's `site`; without it the body is exactly section 7's.
 """
 
 from __future__ import annotations
@@ -17,16 +19,18 @@ import numpy as np
 from service.api.convert import build_response, check_points, local_positions_m, plan_options, uav_params
 from service.api.errors import ApiError, from_instance_error, unusable_parameters
 from service.api.planning import PlannerState, request_budget
-from service.api.schemas import LatLonPoint, LatLonStart, RouteRequest
+from service.api.schemas import LatLonChargingSite, LatLonPoint, LatLonStart, RouteRequest
 from service.api.settings import Settings
 from service.core.charging import ChargerParams
 from service.core.fleet import (
+    ChargingSite,
     FleetError,
     FleetEvaluation,
     FleetInstance,
     FleetUav,
     UavFigures,
     evaluate_fleet,
+    site_node,
 )
 from service.core.geo import local_m_to_wgs84, wgs84_to_local_m
 from service.core.instance import DEFAULT_MAX_POINTS, InstanceError
@@ -53,6 +57,7 @@ def request_to_fleet(request: RouteRequest, max_points: int) -> tuple[FleetInsta
     except ParameterError as err:
         raise InstanceError(err.field, err.message) from None
     hover_s = [p.hover_s for p in request.points]
+    sites = [_site(k, spec, request, geographic, lat_lon) for k, spec in enumerate(request.chargers or [])]
     fleet = FleetInstance.build(
         xy[0],
         xy[1:],
@@ -63,6 +68,7 @@ def request_to_fleet(request: RouteRequest, max_points: int) -> tuple[FleetInsta
         recharge_after_last_trip=request.recharge_after_last_trip,
         objective=request.objective,
         max_points=max_points,
+        sites=sites,
     )
     origin = None if request.origin is None else (request.origin.lat, request.origin.lon)
     frame = GeoFrame(
@@ -83,6 +89,31 @@ def _check_fleet_fields(request: RouteRequest) -> None:
             raise FleetError(
                 name, f"with `uavs`, each UAV's start is `uavs[i].start`; top-level `{name}` is for `uav`"
             )
+
+
+def _site(k: int, spec, request: RouteRequest, geographic: bool, lat_lon) -> ChargingSite:
+    """`chargers[k]` of the request as a ChargingSite: its position in the request's local frame, its
+    charger (the top-level `charger` with the fields the site gives)."""
+    where = f"chargers[{k}]"
+    if isinstance(spec, LatLonChargingSite) != geographic:
+        raise FleetError(
+            where, "a site must use the request's coordinate kind (x/y or lat/lon)", site_indices=[k]
+        )
+    if geographic:
+        lat0, lon0 = lat_lon[0]
+        position = wgs84_to_local_m(np.array([spec.lat]), np.array([spec.lon]), lat0, lon0)[0]
+    else:
+        position = np.array([spec.x, spec.y], dtype=np.float64)
+    fields = request.charger.model_dump()
+    for name in fields:
+        value = getattr(spec, name)
+        if name in spec.model_fields_set and (value is not None or name == "max_charge_power_w"):
+            fields[name] = value
+    try:
+        charger = ChargerParams(**fields)
+    except ParameterError as err:
+        raise FleetError(f"{where}.{err.field.split('.')[-1]}", err.message, site_indices=[k]) from None
+    return ChargingSite(spec.id, position, spec.pads, charger)
 
 
 def _fleet_uav(i: int, spec, geographic: bool, lat_lon) -> FleetUav:
@@ -109,8 +140,14 @@ def _fleet_uav(i: int, spec, geographic: bool, lat_lon) -> FleetUav:
 def fleet_error(err: InstanceError) -> ApiError:
     error = from_instance_error(err)
     uav_indices = getattr(err, "uav_indices", None)
-    if uav_indices:
-        error.details = [{"field": err.field, "message": err.message, "uav_indices": uav_indices}]
+    site_indices = getattr(err, "site_indices", None)
+    if uav_indices or site_indices:
+        detail: dict[str, Any] = {"field": err.field, "message": err.message}
+        if uav_indices:
+            detail["uav_indices"] = uav_indices
+        if site_indices:
+            detail["site_indices"] = site_indices
+        error.details = [detail]
         if error.reason == "invalid_instance":
             error.reason = "fleet"
     return error
@@ -149,6 +186,14 @@ def _check_export(request: RouteRequest, fmt: str) -> bool:
             "format",
         )
     geographic_export = fmt == "geojson" or request.include_geojson
+    if geographic_export and request.chargers is not None:
+        field = "format" if fmt == "geojson" else "include_geojson"
+        raise ApiError(
+            422,
+            f"{field}: a fleet answer with several charging sites (`chargers`) has no geojson export yet",
+            "format_input",
+            field,
+        )
     if geographic_export and not isinstance(request.base, LatLonPoint) and request.origin is None:
         raise ApiError(
             422,
@@ -246,6 +291,20 @@ def fleet_body(
     no_names = replace(frame, point_ids=[None] * fleet.n_points, lat_lon_deg=None)
     entries = [_uav_entry(fleet, no_names, figures) for figures in evaluation.uavs]
     ids = [u.id for u in fleet.uavs]
+    timeline = [
+        {
+            "uav": ids[e.uav],
+            "kind": e.kind,
+            "trip": e.trip,
+            "start_s": e.start_s,
+            "end_s": e.end_s,
+            "pad": e.pad,
+        }
+        for e in evaluation.timeline
+    ]
+    if fleet.sites:  # section 8: where each stretch ends, each trip's sites, the sites
+        for row, e in zip(timeline, evaluation.timeline):
+            row["site"] = fleet.site_id(e.site)
     model = plan.model.to_dict() if plan.model is not None and hasattr(plan.model, "to_dict") else None
     body: dict[str, Any] = {
         "objective": fleet.objective,
@@ -254,17 +313,7 @@ def fleet_body(
         "flight_time_s": evaluation.flight_time_s,
         "pads": fleet.pads,
         "fleet": entries,
-        "timeline": [
-            {
-                "uav": ids[e.uav],
-                "kind": e.kind,
-                "trip": e.trip,
-                "start_s": e.start_s,
-                "end_s": e.end_s,
-                "pad": e.pad,
-            }
-            for e in evaluation.timeline
-        ],
+        "timeline": timeline,
         "decoding": {
             **plan.report(),
             "fallback": fallback_reason is not None,
@@ -275,7 +324,30 @@ def fleet_body(
     }
     if frame.lat_lon_deg is not None:
         body["coordinates"] = [{"lat": float(a), "lon": float(b)} for a, b in frame.lat_lon_deg]
+    if fleet.sites:
+        body["sites"] = _sites(fleet, frame)
     return body
+
+
+def _sites(fleet: FleetInstance, frame: GeoFrame) -> list[dict[str, Any]]:
+    """Every charging site, the base first: id, route index, pads, position (metres from the base;
+    and lat/lon for a WGS84 request)."""
+    rel = fleet.site_xy_m - fleet.coords_m[0]
+    out = []
+    for k in range(fleet.n_sites):
+        row: dict[str, Any] = {
+            "id": fleet.site_id(k),
+            "index": site_node(k),
+            "pads": fleet.site_pads[k],
+            "x": float(rel[k, 0]),
+            "y": float(rel[k, 1]),
+        }
+        if frame.lat_lon_deg is not None:
+            lat0, lon0 = frame.lat_lon_deg[0]
+            lat, lon = local_m_to_wgs84(rel[k : k + 1, 0], rel[k : k + 1, 1], lat0, lon0)[0]
+            row["lat"], row["lon"] = float(lat), float(lon)
+        out.append(row)
+    return out
 
 
 def _uav_entry(fleet: FleetInstance, no_names: GeoFrame, figures: UavFigures) -> dict[str, Any]:
@@ -286,6 +358,10 @@ def _uav_entry(fleet: FleetInstance, no_names: GeoFrame, figures: UavFigures) ->
         trip["wait_s"] = figures.wait_s[k]
         start = figures.charge_start_s[k]
         trip["charge_start_s"] = None if math.isnan(start) else start
+        if fleet.sites:
+            origin, land = figures.trip_sites[k]
+            trip["from_site"] = None if origin < 0 else fleet.site_id(origin)
+            trip["to_site"] = fleet.site_id(land)
     return {
         "uav": figures.id,
         "route": single["route"],
@@ -318,6 +394,8 @@ def fleet_export(fmt: str, request: RouteRequest, body: dict[str, Any]) -> dict[
     """A fleet body in `fmt` for `uav-route solve --format`: geojson (plan and wpl: not yet)."""
     if fmt != "geojson":
         raise ValueError(f"a fleet answer has no {fmt} export yet (json or geojson)")
+    if request.chargers is not None:
+        raise ValueError("a fleet answer with several charging sites (`chargers`) has no geojson export yet")
     if not isinstance(request.base, LatLonPoint) and request.origin is None:
         raise ValueError(
             "origin: a geojson export of an x/y request needs `origin`, the base's WGS84 position"

@@ -1,4 +1,4 @@
-"""The fleet response of POST /route (a request with `uavs`; PROBLEM.md section 7, docs/API.md)."""
+"""The fleet response of POST /route (a request with `uavs`; PROBLEM.md sections 7-8, docs/API.md)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,11 @@ class FleetTripOut(TripOut):
     charge_start_s: float | None = Field(
         description="when its recharge starts on a pad (null: no recharge needed or counted)"
     )
+    from_site: str | None = Field(
+        default=None,
+        description="with `chargers`: the id of the site the trip departs from (null: the UAV's start)",
+    )
+    to_site: str | None = Field(default=None, description="with `chargers`: the id of the site it lands at")
 
 
 class FleetUavOut(BaseModel):
@@ -38,7 +43,21 @@ class TimelineOut(BaseModel):
     trip: int = Field(description="index into the UAV's `trips`")
     start_s: float
     end_s: float
-    pad: int | None = Field(default=None, description="charge: the pad used (0-based)")
+    pad: int | None = Field(default=None, description="charge: the pad used (0-based, within its site)")
+    site: str | None = Field(
+        default=None,
+        description="with `chargers`: the site a flight lands at, a wait or a charge happens at",
+    )
+
+
+class SiteOut(BaseModel):
+    id: str = Field(description="`base` for the base, else the request's `chargers[k-1].id`")
+    index: int = Field(description="its route index: 0 for the base, -(k+1) for site k >= 1")
+    pads: int
+    x: float = Field(description="metres east of the base")
+    y: float = Field(description="metres north of the base")
+    lat: float | None = None
+    lon: float | None = None
 
 
 class FleetDecodingOut(BaseModel):
@@ -65,6 +84,10 @@ class FleetResponse(BaseModel):
     model: ModelOut | None = None
     point_ids: list[str | None] | None = None
     coordinates: list[dict[str, float]] | None = None
+    sites: list[SiteOut] | None = Field(
+        default=None,
+        description="with `chargers`: every charging site, the base first (PROBLEM.md section 8)",
+    )
     geojson: dict[str, Any] | None = Field(
         default=None, description="with `include_geojson`: the fleet as a GeoJSON FeatureCollection"
     )

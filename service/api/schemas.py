@@ -103,6 +103,42 @@ class ChargerSpec(_Strict):
     max_charge_power_w: StrictFloat | None = None
 
 
+class _ChargingSiteFields(_Strict):
+    """A charging site beyond the base (PROBLEM.md section 8): a unique id, pads, and any charger
+    field of `charger` (a field left out, or null, is the top-level `charger`'s; an explicit
+    `max_charge_power_w: null` means no limit at this site)."""
+
+    id: str = Field(min_length=1, max_length=200, description="unique among the sites; not `base`")
+    pads: Annotated[int, Field(strict=True, ge=1, le=1000)] = Field(
+        default=1, description="UAVs charged at once at this site"
+    )
+    tx_power_dbw: StrictFloat | None = None
+    tx_gain_dbi: StrictFloat | None = None
+    rx_gain_dbi: StrictFloat | None = None
+    frequency_hz: StrictFloat | None = None
+    rf_dc_efficiency: StrictFloat | None = None
+    activation_power_dbw: StrictFloat | None = None
+    hover_height_m: StrictFloat | None = None
+    max_charge_power_w: StrictFloat | None = None
+
+
+class XYChargingSite(_ChargingSiteFields):
+    """A charging site in the local metric frame (x east, y north, metres)."""
+
+    x: StrictFloat
+    y: StrictFloat
+
+
+class LatLonChargingSite(_ChargingSiteFields):
+    """A charging site in WGS84 degrees."""
+
+    lat: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-90.0, le=90.0)]
+    lon: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-180.0, le=180.0)]
+
+
+ChargingSiteSpec = XYChargingSite | LatLonChargingSite
+
+
 DecodingName = Literal["auto", "greedy", "sample", "beam", "multistart"]
 OutputFormat = Literal["json", "geojson", "plan", "wpl"]
 
@@ -162,6 +198,14 @@ class RouteRequest(_Strict):
     )
     pads: Annotated[int, Field(strict=True, ge=1, le=1000)] = Field(
         default=1, description="charging pads at the base: UAVs charged at once (fleets)"
+    )
+    chargers: list[ChargingSiteSpec] | None = Field(
+        default=None,
+        min_length=1,
+        max_length=50,
+        description="fleets: charging sites beyond the base (PROBLEM.md section 8), each with a unique "
+        "id, a position (the request's coordinate kind), pads and charger fields; site k (1-based) is "
+        "route index -(k+1)",
     )
     objective: Literal["makespan", "total_time"] = Field(
         default="makespan",
