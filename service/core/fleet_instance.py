@@ -10,6 +10,7 @@ sites everything is exactly section 7.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -217,7 +218,7 @@ class FleetInstance:
         """Charging sites, the base (site 0) included."""
         return 1 + len(self.sites)
 
-    @property
+    @cached_property
     def site_xy_m(self) -> np.ndarray:
         """(n_sites, 2) the sites' positions, the base first."""
         return np.vstack([self.coords_m[:1], *(s.position_m[None, :] for s in self.sites)])
@@ -234,27 +235,41 @@ class FleetInstance:
 
     def energy(self, i: int, site: int = 0) -> EnergyModel:
         """UAV i's energy model recharged by site `site`'s charger (the base's by default)."""
-        return EnergyModel(self.uavs[i].uav, self.site_charger(site), self.recharge_after_last_trip)
+        if not self.sites:
+            return EnergyModel(self.uavs[i].uav, self.charger, self.recharge_after_last_trip)
+        cache = self.__dict__.setdefault("_energy_models", {})  # several sites: asked often
+        model = cache.get((i, site))
+        if model is None:
+            model = EnergyModel(self.uavs[i].uav, self.site_charger(site), self.recharge_after_last_trip)
+            cache[(i, site)] = model
+        return model
 
     def reachable_sites(self, i: int) -> np.ndarray:
         """(n_sites,) bool: the sites UAV i can get to, from the base (or from its start: the nearest
         site it reaches), hop by hop by feasible ferries (section 8)."""
+        return self._reachable[i]
+
+    @cached_property
+    def _reachable(self) -> np.ndarray:
         xy = self.site_xy_m
-        limit = self.energy(i).max_trip_distance_m * (1.0 + FEASIBILITY_RTOL)
-        hop = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1)) <= limit
-        first = 0
-        start = self.uavs[i].start
-        if start is not None:
-            first = int(np.argmin(np.hypot(*(xy - start.position_m).T)))
-        seen = np.zeros(len(xy), dtype=bool)
-        seen[first] = True
-        frontier = [first]
-        while frontier:
-            k = frontier.pop()
-            for m in np.flatnonzero(hop[k] & ~seen):
-                seen[m] = True
-                frontier.append(int(m))
-        return seen
+        d = xy[:, None, :] - xy[None, :, :]
+        apart = np.hypot(d[..., 0], d[..., 1])
+        closures: dict[float, np.ndarray] = {}
+        out = np.zeros((self.n_uavs, self.n_sites), dtype=bool)
+        for i in range(self.n_uavs):
+            limit = self.energy(i).max_trip_distance_m * (1.0 + FEASIBILITY_RTOL)
+            closure = closures.get(limit)
+            if closure is None:  # the sites linked by ferries, hop by hop (transitive closure)
+                closure = apart <= limit
+                for via in range(self.n_sites):
+                    closure = closure | (closure[:, via, None] & closure[None, via, :])
+                closures[limit] = closure
+            first = 0
+            start = self.uavs[i].start
+            if start is not None:
+                first = int(np.argmin(np.hypot(*(xy - start.position_m).T)))
+            out[i] = closure[first]
+        return out
 
     def hover_m(self, i: int) -> np.ndarray:
         """(n+1,) each node's task hover energy as UAV i's flight distance."""

@@ -31,7 +31,7 @@ from service.core.instance import FEASIBILITY_RTOL
 from service.core.trips import route_to_trips
 from service.planning.fleet_schedule import State, Timings
 from service.planning.fleet_search import LocalSearch
-from service.planning.fleet_trips import plan_trips
+from service.planning.fleet_trips import plan_trips, type_key
 from service.planning.options import PlanOptions
 from service.planning.planner import Planner
 from service.timing import Budget
@@ -96,43 +96,96 @@ def plan_site_trips(
 
 
 class SiteTimings(Timings):
-    """Per UAV and trip, from a departure site (or the start, -1) to a landing site: can it fly it,
-    the time away (flight and task hovers) and the recharge at the landing site (cached)."""
+    """Per UAV and trip, from every departure site (or the start, -1) to every landing site: can it
+    fly it, the time away (flight and task hovers) and the recharge at the landing site, as (sites,
+    sites) arrays per UAV type (cached; a type is what sets the energy figures)."""
 
     def __init__(self, fleet: FleetInstance):
         super().__init__(fleet)
         self.site_xy = fleet.site_xy_m
         self.n_sites = fleet.n_sites
-        self.site_energies = [[fleet.energy(u, k) for k in range(self.n_sites)] for u in range(fleet.n_uavs)]
+        types: dict[tuple, int] = {}
+        self.type_of = [types.setdefault(type_key(u.uav), len(types)) for u in fleet.uavs]
+        reps = {ty: u for u, ty in reversed(list(enumerate(self.type_of)))}
+        self.reps = [reps[ty] for ty in range(len(types))]
+        self.site_energies = [[fleet.energy(u, k) for k in range(self.n_sites)] for u in self.reps]
+        self.type_hover_m = [fleet.hover_m(u) for u in self.reps]
         self.reachable = [fleet.reachable_sites(u) for u in range(fleet.n_uavs)]
-        self.hover_m = [fleet.hover_m(u) for u in range(fleet.n_uavs)]
-        self.legs: dict[tuple, tuple[bool, float, float]] = {}
-        self.homes: dict[tuple, int] = {}
-        self.relocations = [self._relocations(u) for u in range(fleet.n_uavs)]
+        groups: dict[object, list[int]] = {}
+        for k in range(self.n_sites):
+            groups.setdefault(fleet.site_charger(k), []).append(k)
+        self.charger_groups = [np.array(g) for g in groups.values()]  # sites sharing one charger
+        self.node_site_m = fleet.site_distance_m()  # (n+1, sites)
         d = self.site_xy[:, None, :] - self.site_xy[None, :, :]
-        self.site_apart_m = np.hypot(d[..., 0], d[..., 1]).tolist()
+        self.site_apart = np.hypot(d[..., 0], d[..., 1])
+        self.site_apart_m = self.site_apart.tolist()
+        self.mats: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.start_vecs: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.homes: dict[tuple, int] = {}
+        self.relocations = [self._relocations(ty) for ty in range(len(self.reps))]
 
-    def leg(self, u: int, trip: tuple[int, ...], origin: int, land: int) -> tuple[bool, float, float]:
-        key = (u, trip, origin, land)
-        hit = self.legs.get(key)
+    def _figures(self, ty: int, trip, first_m, final_m, soc: float, limit_m: float):
+        """(ok, away, recharge) arrays of trips of the given first-leg-plus-inner and final-leg
+        lengths (broadcast; final_m's last axis: the landing sites)."""
+        energies = self.site_energies[ty]
+        dist = first_m + final_m
+        hover_s = 0.0 if self.hover_s is None or not trip else float(self.hover_s[list(trip)].sum())
+        hover_m = float(self.type_hover_m[ty][list(trip)].sum()) if trip else 0.0
+        ok = dist + hover_m <= limit_m * (1.0 + FEASIBILITY_RTOL)
+        spent = energies[0].battery_j * (1.0 - soc) + energies[0].flight_energy_j(dist + hover_m)
+        final = np.broadcast_to(final_m, dist.shape)
+        charge = np.empty(dist.shape)
+        for sites in self.charger_groups:  # each landing site's charger
+            energy = energies[int(sites[0])]
+            harvest = energy.approach_harvest_j(final[..., sites])
+            charge[..., sites] = energy.recharge_s(spent[..., sites], harvest)
+        return ok, dist / energies[0].speed_mps + hover_s, charge
+
+    def matrix(self, ty: int, trip: tuple[int, ...]):
+        """(ok, away, recharge), each (departure site, landing site), of UAV type `ty` flying `trip`."""
+        key = (ty, trip)
+        hit = self.mats.get(key)
+        if hit is not None:
+            return hit
+        energy = self.site_energies[ty][0]
+        if trip:
+            pts = self.xy[list(trip)]
+            inner = float(np.hypot(*(pts[1:] - pts[:-1]).T).sum()) if len(trip) > 1 else 0.0
+            first = self.node_site_m[trip[0]][:, None] + inner
+            final = self.node_site_m[trip[-1]][None, :]
+        else:  # a ferry between two sites
+            first, final = np.zeros((self.n_sites, 1)), self.site_apart
+        value = self._figures(ty, trip, first, final, 1.0, energy.max_trip_distance_m)
+        if not trip:
+            value[0][np.diag_indices(self.n_sites)] = False  # the same site twice is no trip
+        self.mats[key] = value
+        return value
+
+    def start_vector(self, u: int, trip: tuple[int, ...]):
+        """(ok, away, recharge), each per landing site, of UAV u flying `trip` from its start."""
+        key = (u, trip)
+        hit = self.start_vecs.get(key)
         if hit is not None:
             return hit
         start = self.fleet.uavs[u].start
-        origin_xy = start.position_m if origin == START else self.site_xy[origin]
-        pts = np.vstack([origin_xy[None, :], self.xy[list(trip)].reshape(-1, 2), self.site_xy[land][None, :]])
-        legs = np.hypot(*(pts[1:] - pts[:-1]).T)
-        dist, final = float(legs.sum()), float(legs[-1])
-        energy = self.site_energies[u][land]  # the landing site's charger
-        hover_s = 0.0 if self.hover_s is None or not trip else float(self.hover_s[list(trip)].sum())
-        hover_m = float(self.hover_m[u][list(trip)].sum()) if trip else 0.0
-        soc = start.soc if origin == START else 1.0
-        limit = energy.trip_range_m(soc) if origin == START else energy.max_trip_distance_m
-        ok = dist + hover_m <= limit * (1.0 + FEASIBILITY_RTOL)
-        spent = energy.battery_j * (1.0 - soc) + float(energy.flight_energy_j(dist + hover_m))
-        charge = float(energy.recharge_s(spent, energy.approach_harvest_j(np.array([final]))[0]))
-        value = (ok, dist / energy.speed_mps + hover_s, charge)
-        self.legs[key] = value
+        ty = self.type_of[u]
+        if trip:
+            pts = np.vstack([start.position_m[None, :], self.xy[list(trip)]])
+            first = np.array(float(np.hypot(*(pts[1:] - pts[:-1]).T).sum()))
+            final = self.node_site_m[trip[-1]]
+        else:
+            first, final = np.array(0.0), np.hypot(*(self.site_xy - start.position_m).T)
+        limit = self.site_energies[ty][0].trip_range_m(start.soc)
+        value = self._figures(ty, trip, first, final, start.soc, limit)
+        self.start_vecs[key] = value
         return value
+
+    def leg(self, u: int, trip: tuple[int, ...], origin: int, land: int) -> tuple[bool, float, float]:
+        if origin == START:
+            ok, away, charge = self.start_vector(u, trip)
+            return bool(ok[land]), float(away[land]), float(charge[land])
+        ok, away, charge = self.matrix(self.type_of[u], trip)
+        return bool(ok[origin, land]), float(away[origin, land]), float(charge[origin, land])
 
     def home(self, u: int, trip: tuple[int, ...]) -> int:
         """The reachable site with the quickest feasible round trip (-1: none)."""
@@ -140,47 +193,55 @@ class SiteTimings(Timings):
         hit = self.homes.get(key)
         if hit is not None:
             return hit
-        best, best_k = math.inf, -1
-        for k in np.flatnonzero(self.reachable[u]):
-            ok, away, charge = self.leg(u, trip, int(k), int(k))
-            if ok and away + charge < best:
-                best, best_k = away + charge, int(k)
-        self.homes[key] = best_k
-        return best_k
+        ok, away, charge = self.matrix(self.type_of[u], trip)
+        value = np.where(np.diagonal(ok) & self.reachable[u], np.diagonal(away) + np.diagonal(charge), np.inf)
+        k = int(np.argmin(value))
+        best = k if np.isfinite(value[k]) else -1
+        self.homes[key] = best
+        return best
 
     def get(self, u: int, trip: tuple[int, ...], from_start: bool = False) -> tuple[bool, float, float]:
         """As `Timings.get`: a round trip from its home site, or from the start to its best site."""
+        trip = tuple(trip)
         if from_start:
-            best = (False, math.inf, math.inf)
-            for k in range(self.n_sites):
-                v = self.leg(u, tuple(trip), START, k)
-                if v[0] and v[1] + v[2] < best[1] + best[2]:
-                    best = v
-            return best
-        k = self.home(u, tuple(trip))
-        return (False, math.inf, math.inf) if k < 0 else self.leg(u, tuple(trip), k, k)
+            ok, away, charge = self.start_vector(u, trip)
+            value = np.where(ok, away + charge, np.inf)
+            k = int(np.argmin(value))
+            if not np.isfinite(value[k]):
+                return (False, math.inf, math.inf)
+            return (True, float(away[k]), float(charge[k]))
+        k = self.home(u, trip)
+        return (False, math.inf, math.inf) if k < 0 else self.leg(u, trip, k, k)
 
     def orient(self, trip: list[int]) -> list[int]:
         return list(trip)  # the programme chooses each trip's direction
 
-    def _relocations(self, u: int):
-        """[p][m]: (time, hops) of the quickest ferries from site p to site m (each hop a feasible
-        point-free trip, recharged at its landing site), all pairs (Floyd-Warshall over the sites)."""
+    def relocation_s(self, u: int, p: int, m: int) -> float:
+        return float(self.relocations[self.type_of[u]][0][p, m])
+
+    def hops(self, u: int, p: int, m: int) -> list[int]:
+        """The sites of the quickest ferries from site p to site m (m last; [] when p == m)."""
+        nxt = self.relocations[self.type_of[u]][1]
+        out = []
+        while p != m:
+            p = int(nxt[p, m])
+            out.append(p)
+        return out
+
+    def _relocations(self, ty: int):
+        """(time, next hop), each (from site, to site): the quickest ferries, each hop a feasible
+        point-free trip recharged at its landing site (Floyd-Warshall over the sites)."""
+        ok, away, charge = self.matrix(ty, ())
         n = self.n_sites
-        best = [[(0.0 if p == m else math.inf, [] if p == m else None) for m in range(n)] for p in range(n)]
-        for p in range(n):
-            for m in range(n):
-                if p != m:
-                    ok, away, charge = self.leg(u, (), p, m)
-                    if ok:
-                        best[p][m] = (away + charge, [m])
+        time_s = np.where(ok, away + charge, np.inf)
+        np.fill_diagonal(time_s, 0.0)
+        nxt = np.tile(np.arange(n), (n, 1))
         for via in range(n):
-            for p in range(n):
-                for m in range(n):
-                    t = best[p][via][0] + best[via][m][0]
-                    if t < best[p][m][0]:
-                        best[p][m] = (t, best[p][via][1] + best[via][m][1])
-        return best
+            through = time_s[:, via, None] + time_s[None, via, :]
+            better = through < time_s
+            time_s = np.where(better, through, time_s)
+            nxt = np.where(better, nxt[:, via, None], nxt)
+        return time_s, nxt
 
 
 class SiteSearch(LocalSearch):
@@ -230,9 +291,10 @@ class SiteSearch(LocalSearch):
             here = k
         return out
 
-    def plan_uav(self, s: State, u: int) -> tuple[float, list]:
+    def plan_uav(self, s: State, u: int) -> tuple[float, list | None]:
         """UAV u's finish time without pad waits and its flights [(origin, trip, land)] in order
-        (origin -1: the start; a trip () between sites: a ferry), by the programme over the sites."""
+        (origin -1: the start; a trip () between sites: a ferry), by the programme over the sites:
+        after each trip, the quickest way to have landed at every site."""
         first = None
         if self.has_start[u]:
             first = s.trips[s.first[u]] if s.first[u] is not None else ()
@@ -243,51 +305,62 @@ class SiteSearch(LocalSearch):
         if hit is not None:
             return hit
         seq = self.ordered(s, u)
-        t, n = self.t, self.t.n_sites
+        t, n, ty = self.t, self.t.n_sites, self.t.type_of[u]
         count_last = self.fleet.recharge_after_last_trip
-        # best[k]: (time, flights) to have landed at site k
-        best: list[tuple[float, list | None]] = [(math.inf, None)] * n
+        sites = np.arange(n)
+        best = np.full(n, math.inf)  # the quickest time to have landed at each site
+        first_options: list[tuple[int, ...]] = []
+        first_choice = np.zeros(n, dtype=np.int64)
         if first is None:
-            best[0] = (0.0, [])
+            best[0] = 0.0
         else:
             counted = bool(seq) or count_last
-            options = [first] if not first else [first, first[::-1]]
-            for land in range(n):
-                for trip in options:
-                    ok, away, charge = t.leg(u, trip, START, land)
-                    value = away + (charge if counted else 0.0)
-                    if ok and value < best[land][0]:
-                        best[land] = (value, [(START, trip, land)])
-        relocate = t.relocations[u]
+            first_options = [first] if not first else [first, first[::-1]]
+            values = []
+            for trip in first_options:
+                ok, away, charge = t.start_vector(u, trip)
+                values.append(np.where(ok, away + (charge if counted else 0.0), math.inf))
+            stacked = np.vstack(values)
+            first_choice = np.argmin(stacked, axis=0)
+            best = stacked[first_choice, sites]
+        relocate = t.relocations[ty][0]
+        layers = []
         for idx, trip in enumerate(seq):
             counted = idx + 1 < len(seq) or count_last
-            ready: list[tuple[float, list | None]] = [(math.inf, None)] * n
-            for p in range(n):
-                if best[p][1] is None:
-                    continue
-                for m in range(n):
-                    cost, hops = relocate[p][m]
-                    value = best[p][0] + cost
-                    if hops is not None and value < ready[m][0]:
-                        origin, flights = p, list(best[p][1])
-                        for hop in hops:
-                            flights.append((origin, (), hop))
-                            origin = hop
-                        ready[m] = (value, flights)
-            nxt: list[tuple[float, list | None]] = [(math.inf, None)] * n
-            for m in range(n):
-                if ready[m][1] is None:
-                    continue
-                lands = [forced[canon(trip)]] if canon(trip) in forced else range(n)
-                for oriented in (trip, trip[::-1]):
-                    for land in lands:
-                        ok, away, charge = t.leg(u, oriented, m, land)
-                        value = ready[m][0] + away + (charge if counted else 0.0)
-                        if ok and value < nxt[land][0]:
-                            nxt[land] = (value, [*ready[m][1], (m, oriented, land)])
-            best = nxt
-        value, flights = min(best, key=lambda x: x[0])
-        plan = (value, flights if flights is not None else None)
+            through = best[:, None] + relocate  # (landed at, ready at)
+            ready_from = np.argmin(through, axis=0)
+            ready = through[ready_from, sites]
+            options = []
+            for oriented in (trip, trip[::-1]):
+                ok, away, charge = t.matrix(ty, oriented)
+                options.append(np.where(ok, ready[:, None] + away + (charge if counted else 0.0), math.inf))
+            stacked = np.vstack(options)  # (orientation x departure, landing)
+            if canon(trip) in forced:
+                stacked[:, sites != forced[canon(trip)]] = math.inf
+            choice = np.argmin(stacked, axis=0)
+            best = stacked[choice, sites]
+            layers.append((ready_from, choice))
+        land = int(np.argmin(best))
+        value = float(best[land])
+        if not math.isfinite(value):
+            plan: tuple[float, list | None] = (math.inf, None)
+            self.plans[key] = plan
+            return plan
+        flights: list[tuple[int, tuple[int, ...], int]] = []
+        for idx in range(len(seq) - 1, -1, -1):
+            ready_from, choice = layers[idx]
+            orientation, depart = divmod(int(choice[land]), n)
+            trip = seq[idx] if orientation == 0 else seq[idx][::-1]
+            flights.append((depart, trip, land))
+            landed = int(ready_from[depart])
+            stops = [landed, *t.hops(u, landed, depart)]
+            for a, b in zip(stops[-2::-1], stops[:0:-1]):
+                flights.append((a, (), b))
+            land = landed
+        if first is not None:
+            flights.append((START, first_options[int(first_choice[land])], land))
+        flights.reverse()
+        plan = (value, flights)
         self.plans[key] = plan
         return plan
 
@@ -308,7 +381,7 @@ class SiteSearch(LocalSearch):
             k = t.home(u, trip)
             if k in sites[u]:
                 return 0.0
-            return min(t.relocations[u][p][k][0] for p in sites[u])
+            return min(t.relocation_s(u, p, k) for p in sites[u])
 
         ref = [min(sum(t.get(u, trip)[1:]) for u in range(n_uavs) if self.can(u, trip)) for trip in trips]
         for k in sorted(range(len(trips)), key=lambda k: -ref[k]):
