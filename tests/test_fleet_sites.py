@@ -356,3 +356,26 @@ def test_learned_trips_with_sites_within_the_budget(learned):
     plan = plan_fleet(fleet, learned, PlanOptions(), Budget.start(250))
     assert evaluate_fleet(fleet, plan.routes).cost == pytest.approx(plan.cost, rel=1e-9)
     assert plan.compute_ms < 250 + 100
+
+
+@pytest.mark.parametrize("recharge_after_last_trip", [False, True])
+def test_a_fleet_of_one_with_sites(recharge_after_last_trip):
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-6000, 6000, (25, 2))
+    sites = [ChargingSite("e", np.array([5000.0, 0.0])), ChargingSite("w", np.array([-5000.0, 0.0]), 2)]
+    fleet = FleetInstance.build(
+        (0, 0),
+        points,
+        [FleetUav("solo", UAV, StartState.at(4000.0, 3000.0, 0.4))],
+        charger=CHARGER,
+        sites=sites,
+        recharge_after_last_trip=recharge_after_last_trip,
+    )
+    plan = plan_fleet(fleet, PLANNER, OPTIONS, Budget.start(200))
+    ev = evaluate_fleet(fleet, plan.routes)
+    assert ev.cost == pytest.approx(plan.cost, rel=1e-9)
+    assert plan.routes[0][0] == -1 and ev.uavs[0].total_wait_s == 0.0
+    alone = evaluate_fleet(
+        base_only(fleet), plan_fleet(base_only(fleet), PLANNER, OPTIONS, Budget.start(200)).routes
+    )
+    assert ev.makespan_s <= alone.makespan_s * (1 + 1e-9)
