@@ -79,13 +79,26 @@ def test_worked_example_variants():
     assert ev.makespan_s == pytest.approx(2430.0)
 
 
-def test_routes_at_the_base_only_equal_the_one_site_evaluator():
+@pytest.mark.parametrize("variant", ["plain", "hovers and a start"])
+def test_routes_at_the_base_only_equal_the_one_site_evaluator(variant):
     fleet = east()
     routes = [[0, 1, 2, 0, 3, 0], [0, 4, 0, 5, 0]]
+    if variant != "plain":
+        uavs = [FleetUav("a", UAV, StartState.at(2000.0, 500.0, 0.7)), FleetUav("b", UAV)]
+        fleet = dataclasses.replace(
+            fleet,
+            uavs=tuple(uavs),
+            hover_s=np.array([0.0, 30.0, 0.0, 120.0, 10.0, 0.0]),
+            recharge_after_last_trip=True,
+        )
+        routes[0] = [-1, *routes[0][1:]]
     with_sites, one_site = evaluate_fleet(fleet, routes), evaluate_fleet(base_only(fleet), routes)
     assert with_sites.makespan_s == pytest.approx(one_site.makespan_s, rel=1e-12)
     for x, y in zip(with_sites.uavs, one_site.uavs):
         assert x.finish_s == pytest.approx(y.finish_s, rel=1e-12)
+        for name in ("mission_time_s", "task_hover_time_s", "final_recharge_s", "hover_charge_time_s"):
+            assert getattr(x.evaluation, name) == pytest.approx(getattr(y.evaluation, name), rel=1e-12)
+        assert x.evaluation.route == y.evaluation.route
         for name in ("distance_m", "soc_depart", "soc_arrive", "harvested_j"):
             assert getattr(x.evaluation.legs, name) == pytest.approx(
                 getattr(y.evaluation.legs, name), rel=1e-12
