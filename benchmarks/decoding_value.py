@@ -345,10 +345,10 @@ def check_rows(
 ) -> list[dict]:
     """`auto` against `auto` with the policy off (Clarke-Wright + refine through the same result
     path, `plan_classical`) on the benchmark's own instances (indices 0.., never in the table),
-    the two back to back per instance and budget."""
+    the two back to back per instance and budget, taking turns going first."""
     from service.planning import PlanOptions
 
-    rows = []
+    rows, turn = [], False
     for preset in presets:
         for n in sizes:
             for set_name in CHECK_SETS:
@@ -357,7 +357,8 @@ def check_rows(
                     instance = bench.instance
                     for budget_ms in budgets_ms:
                         found = {}
-                        for method in ("auto", "policy-off"):
+                        turn = not turn  # the two take turns going first
+                        for method in ("auto", "policy-off") if turn else ("policy-off", "auto"):
                             # a fresh instance per call, as a request has (none inherits the other's caches)
                             instance = make_instance(set_name, n, index, preset).instance
                             t0 = time.perf_counter()
@@ -453,6 +454,9 @@ def run_value(args: argparse.Namespace, out: Path, command: str, machine: str, v
     if name == "classical":
         print("bench value: needs the learned policy", file=sys.stderr)
         return 2
+    from service.api.planning import freeze_loaded_objects
+
+    freeze_loaded_objects()  # as the server does: no full collection walks the model mid-request
     from service.api.planning import resolve_model_dir
 
     model_dir = resolve_model_dir(Path(args.model_dir))

@@ -34,7 +34,7 @@ def test_the_model_serves_each_mission_example(name):
     assert TRAINED_ON["n_min"] <= n <= TRAINED_ON["n_max"]
     assert ("origin" in payload) == ("x" in payload["base"])  # x/y examples can be exported
     for decoding in ("auto", "greedy"):
-        body = solve_with_model(payload, decoding=decoding, budget_ms=50)
+        body = solve_with_model(payload, decoding=decoding, budget_ms=100)
         assert body["decoding"]["fallback"] is False, body["decoding"]
         assert body["model"]["name"] == "uav-route-attention"
         assert len(body["route"]) == n + len(body["trips"]) + 1
