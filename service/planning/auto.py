@@ -120,6 +120,14 @@ def plan_by_value(
 ) -> Outcome:
     """The choice with the lowest expected gap among those that fit, run through `run_choice`."""
     refine = options.refine is not False
+    if not choice_fits(planner, batch, "greedy", available_ms, refine):  # the cheapest decoding
+        return planner.fallback(
+            instance,
+            budget,
+            refine,
+            f"the budget ({available_ms:.1f} ms to plan) fits none of the policy's decodings "
+            "(greedy, the cheapest, is predicted not to fit)",
+        )
     band = table.band_for(instance.n_points, normalised_trip_range(instance))
     fitting = [
         expected
