@@ -23,8 +23,8 @@ def value(start_gap, *refined) -> ChoiceValue:
     return ChoiceValue(1.0, start_gap, tuple(refined))
 
 
-def band(n, lo, hi, **choices) -> Band:
-    return Band(n, lo, hi, 4, {name.replace("_", "-"): v for name, v in choices.items()})
+def band(n, lo, hi, range_band="", **choices) -> Band:
+    return Band(n, lo, hi, 4, {name.replace("_", "-"): v for name, v in choices.items()}, range_band)
 
 
 def table_with(best: str, n: int = 20, lo: float = 0.5, hi: float = 50.0) -> ValueTable:
@@ -64,16 +64,17 @@ def test_a_table_counts_only_for_the_files_it_was_measured_on():
     assert ValueTable.from_manifest({"files": files}) is None
 
 
-def test_the_band_is_the_nearest_range_span_then_the_nearest_size():
+def test_the_band_is_the_nearest_range_band_then_the_nearest_size():
     bands = (
-        band(20, 2.0, 4.0, greedy=value(1.0)),
-        band(100, 2.0, 4.0, greedy=value(2.0)),
-        band(20, 8.0, 14.0, greedy=value(3.0)),
-        band(200, 8.0, 14.0, greedy=value(4.0)),
+        band(20, 2.0, 3.5, "short", greedy=value(1.0)),
+        band(100, 2.5, 4.0, "short", greedy=value(2.0)),  # its span alone would not hold R/s 3.0
+        band(20, 8.0, 14.0, "long", greedy=value(3.0)),
+        band(200, 8.0, 14.0, "long", greedy=value(4.0)),
     )
     table = ValueTable(BUDGETS, bands)
     assert table.band_for(30, 3.0) is bands[0]  # inside the span, n 30 nearer 20 than 100 (log)
     assert table.band_for(60, 3.0) is bands[1]  # log 60 is nearer log 100 than log 20
+    assert table.band_for(60, 2.2) is bands[1]  # the range band's span is that of all its sizes
     assert table.band_for(150, 20.0) is bands[3]  # above every span: the nearest one
     assert table.band_for(20, 5.0) is bands[0]  # log 5 is nearer log 4 than log 8
     assert table.band_for(20, 6.0) is bands[2]  # log 6 is nearer log 8 than log 4

@@ -63,17 +63,19 @@ class ChoiceValue:
 
 @dataclass(frozen=True)
 class Band:
-    """A size band (its measured n) and range band (the R/s span of its instances)."""
+    """One size (its measured n) of a named range band (its instances' R/s span at that size)."""
 
     n: int
     range_norm_min: float
     range_norm_max: float
     instances: int
     choices: dict[str, ChoiceValue]
+    range_band: str = ""
 
     @property
     def label(self) -> str:
-        return f"n = {self.n}, R/s {self.range_norm_min:.2f}-{self.range_norm_max:.2f}"
+        name = f"{self.range_band} trips, " if self.range_band else ""
+        return f"{name}n = {self.n}, R/s {self.range_norm_min:.2f}-{self.range_norm_max:.2f}"
 
 
 @dataclass(frozen=True)
@@ -119,6 +121,7 @@ class ValueTable:
                     float(entry["range_norm_max"]),
                     int(entry["instances"]),
                     choices,
+                    str(entry.get("band", "")),
                 )
             )
         if not budgets or not bands:
@@ -126,17 +129,21 @@ class ValueTable:
         return cls(budgets, tuple(bands))
 
     def band_for(self, n_points: int, range_norm: float) -> Band:
-        """The band nearest the request: first the range span nearest R/s (0 inside it, else
-        the distance in log R/s), then the size nearest n in log n."""
+        """The band nearest the request: first the range band whose R/s span (over all its
+        sizes) is nearest R/s (0 inside it, else the distance in log R/s; the first listed on
+        a tie), then its size nearest n in log n."""
+        groups: dict[str, list[Band]] = {}
+        for band in self.bands:
+            groups.setdefault(band.range_band, []).append(band)
+        r = math.log(max(range_norm, 1e-9))
 
-        def span_distance(band: Band) -> float:
-            r = math.log(max(range_norm, 1e-9))
-            lo, hi = math.log(band.range_norm_min), math.log(band.range_norm_max)
+        def span_distance(bands: list[Band]) -> float:
+            lo = math.log(min(b.range_norm_min for b in bands))
+            hi = math.log(max(b.range_norm_max for b in bands))
             return max(lo - r, 0.0, r - hi)
 
-        nearest_span = min(span_distance(b) for b in self.bands)
-        candidates = [b for b in self.bands if span_distance(b) <= nearest_span + 1e-12]
-        return min(candidates, key=lambda b: abs(math.log(b.n) - math.log(max(n_points, 1))))
+        nearest = min(groups.values(), key=span_distance)
+        return min(nearest, key=lambda b: abs(math.log(b.n) - math.log(max(n_points, 1))))
 
     def expected(self, band: Band, choice: str, budget_ms: float, refine: bool) -> Expected | None:
         """The choice's expected gap: the start's when not refined; else the refined gap at the
