@@ -273,7 +273,7 @@ def plot(entry: dict, out: Path) -> Path | None:
     budgets = entry["budgets_ms"]
     for k, n in enumerate(sizes):
         bands = [b for b in entry["bands"] if b["n"] == n]
-        for choice in CHOICES:
+        for colour, choice in enumerate(CHOICES):
             values = [b["choices"][choice] for b in bands if choice in b["choices"]]
             starts = [(v["decode_ms"], v["decode_gap_pct"]) for v in values if v.get("decode_ms") is not None]
             if starts:
@@ -281,6 +281,7 @@ def plot(entry: dict, out: Path) -> Path | None:
                     statistics.fmean(s[0] for s in starts),
                     statistics.fmean(s[1] for s in starts),
                     label=choice,
+                    color=f"C{colour}",
                 )
             curve = []
             for i, b in enumerate(budgets):
@@ -288,7 +289,7 @@ def plot(entry: dict, out: Path) -> Path | None:
                 if gaps and all(g is not None for g in gaps):
                     curve.append((b, statistics.fmean(gaps)))
             if curve:
-                axes[1][k].plot(*zip(*curve, strict=True), marker="o", label=choice)
+                axes[1][k].plot(*zip(*curve, strict=True), marker="o", label=choice, color=f"C{colour}")
         axes[0][k].set_title(f"n = {n}: decoding alone")
         axes[1][k].set_title(f"n = {n}: refined")
         for row, xlabel in ((0, "decoding wall ms"), (1, "total budget ms")):
