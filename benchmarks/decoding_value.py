@@ -358,7 +358,7 @@ def check_rows(
                     instance = bench.instance
                     for budget_ms in budgets_ms:
                         found = {}
-                        turn = not turn  # the two take turns going first
+                        turn = not turn  # the two take turns going first (per budget, and
                         for method in ("auto", "policy-off") if turn else ("policy-off", "auto"):
                             # a fresh instance per call, as a request has (none inherits the other's caches)
                             instance = make_instance(set_name, n, index, preset).instance
@@ -384,6 +384,7 @@ def check_rows(
                                 policy_start=int(not auto.decoding.strategy.startswith("clarke-wright")),
                             )
                         )  # fmt: skip
+                    turn = not turn  # ... from instance to instance at each budget)
                 log(f"value check: {preset} n={n} {set_name}: done")
     return rows
 
