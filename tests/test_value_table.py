@@ -117,12 +117,17 @@ def instance():
     return found
 
 
-def test_auto_runs_the_choice_the_table_expects_best(planner, instance):
-    planner.value_table = table_with("multistart")
+def planned_with(planner, table: ValueTable, instance, budget_ms: float):
+    """`auto`'s plan with `table` in place of the manifest's."""
+    planner.value_table = table
     try:
-        result = planner.plan(instance, PlanOptions(), Budget.start(200.0))
+        return planner.plan(instance, PlanOptions(), Budget.start(budget_ms))
     finally:
         planner.value_table = ValueTable.from_manifest(planner.policy.manifest)
+
+
+def test_auto_runs_the_choice_the_table_expects_best(planner, instance):
+    result = planned_with(planner, table_with("multistart"), instance, 200.0)
     assert route_problems(instance, result.route) == []
     report = result.decoding
     assert report.fallback is False
@@ -131,11 +136,7 @@ def test_auto_runs_the_choice_the_table_expects_best(planner, instance):
 
 
 def test_classical_chosen_by_the_table_is_a_choice_not_a_fallback(planner, instance):
-    planner.value_table = table_with(CLASSICAL)
-    try:
-        result = planner.plan(instance, PlanOptions(), Budget.start(200.0))
-    finally:
-        planner.value_table = ValueTable.from_manifest(planner.policy.manifest)
+    result = planned_with(planner, table_with(CLASSICAL), instance, 200.0)
     assert route_problems(instance, result.route) == []
     assert result.decoding.fallback is False
     assert result.decoding.strategy.startswith("clarke-wright")
@@ -143,11 +144,7 @@ def test_classical_chosen_by_the_table_is_a_choice_not_a_fallback(planner, insta
 
 
 def test_a_budget_that_fits_no_decoding_is_a_fallback(planner, instance):
-    planner.value_table = table_with("multistart-x8")
-    try:
-        result = planner.plan(instance, PlanOptions(), Budget.start(1.0))
-    finally:
-        planner.value_table = ValueTable.from_manifest(planner.policy.manifest)
+    result = planned_with(planner, table_with("multistart-x8"), instance, 1.0)
     assert route_problems(instance, result.route) == []
     assert result.decoding.fallback is True
     assert "fits none of the policy's decodings" in result.decoding.fallback_reason
