@@ -272,7 +272,8 @@ def test_pyvrp_stops_earlier_before_the_deadline_on_larger_instances(monkeypatch
 
 def test_a_short_budget_goes_to_pyvrp_before_our_search_up_to_100_points():
     """With PyVRP fitting, our search stops three set-ups plus the stop reserve before
-    the deadline (n <= 100); when PyVRP cannot fit, or above 100 points, it has it all."""
+    the deadline (n <= 100), or does not run (None: PyVRP alone) when that would leave it less
+    than one set-up; when PyVRP cannot fit, or above 100 points, it has it all."""
     from service.solvers.refine import _local_search_deadline, pyvrp_setup_s
 
     n50, n100, n200 = (
@@ -281,9 +282,11 @@ def test_a_short_budget_goes_to_pyvrp_before_our_search_up_to_100_points():
         uniform_instance(200, seed=10),
     )
     assert pyvrp_setup_s(50) == pytest.approx(0.00225)
-    deadline = time.perf_counter() + 0.008
-    early = deadline - pyvrp_overrun_s(50) - 3 * pyvrp_setup_s(50)
-    assert _local_search_deadline(n50, deadline, "auto") == pytest.approx(early)
+    roomy = time.perf_counter() + 0.020
+    early = roomy - pyvrp_overrun_s(50) - 3 * pyvrp_setup_s(50)  # 11 ms from now
+    assert _local_search_deadline(n50, roomy, "auto") == pytest.approx(early)
+    deadline = time.perf_counter() + 0.008  # PyVRP fits (2 set-ups), our search would get none
+    assert _local_search_deadline(n50, deadline, "auto") is None
     assert _local_search_deadline(n50, deadline, "numpy") == deadline
     assert _local_search_deadline(n100, deadline, "auto") == deadline  # 8 ms fit no PyVRP at n = 100
     long = time.perf_counter() + 1.0

@@ -48,6 +48,8 @@ def refine(
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s, worthwhile=True)
     improved = local_search(instance, trips, search_deadline, seed=seed)
     if method == "auto":
+        if not pyvrp_worthwhile(instance, pyvrp_stop(instance, deadline)):
+            return _wider_search(instance, improved, deadline, seed)
         setup = None
         if cold_start_pays(instance, deadline):
             from service.solvers.pyvrp_adapter import pyvrp_setup
@@ -56,6 +58,20 @@ def refine(
             improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s, setup)
         return refine_with_pyvrp(instance, improved, deadline, seed, patience_s, setup, ordered=True)
     return improved
+
+
+WIDE_NEIGHBOURS = 24  # from our search's local optimum (10 neighbours) on short-trip maps at
+# n = 500-1000: -0.8 to -1.7 % more in 35-280 ms; 40 neighbours reach -2 to -3.7 % in 160-490 ms
+
+
+def _wider_search(instance: Instance, trips, deadline: float, seed: int) -> list[list[int]]:
+    """When PyVRP will not run, the time left goes to our search over `WIDE_NEIGHBOURS`
+    neighbours, if it is more than `TIMING.wide_search_min` (the search's set-up); `trips` are
+    ordered (as `local_search` returns them)."""
+    left_ms = (deadline - time.perf_counter()) * 1000.0
+    if left_ms < TIMING.wide_search_min.ms(instance.n_points) or cancelled():
+        return trips
+    return local_search(instance, trips, deadline, neighbours=WIDE_NEIGHBOURS, seed=seed)
 
 
 def refine_with_pyvrp(

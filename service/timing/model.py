@@ -55,6 +55,7 @@ class TimingModel:
     refine_patience_per_point_ms: float
     first_trip_attach: LinearMs
     incumbent_repair: LinearMs
+    wide_search_min: LinearMs
     prediction_safety: float
     search_rollout_steps_factor: float
     calibration_rollout_steps_factor: float
@@ -110,6 +111,7 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
             c["first_trip_attach"]["fixed_ms"], c["first_trip_attach"]["per_point_ms"]
         ),
         incumbent_repair=LinearMs(c["incumbent_repair"]["fixed_ms"], c["incumbent_repair"]["per_point_ms"]),
+        wide_search_min=LinearMs(c["wide_search_min"]["fixed_ms"], c["wide_search_min"]["per_point_ms"]),
         prediction_safety=value("prediction_safety"),
         search_rollout_steps_factor=value("search_rollout_steps_factor"),
         calibration_rollout_steps_factor=value("calibration_rollout_steps_factor"),
