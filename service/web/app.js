@@ -1,4 +1,5 @@
-// uav-route mission map: no external assets. Posts to POST /route, downloads from POST /web/export.
+// uav-route mission map: no external assets. Posts to POST /route, downloads from POST /web/export
+// (one UAV) or POST /route?format=geojson (a fleet: the same request, planned again by the server).
 "use strict";
 
 const SVGNS = "http://www.w3.org/2000/svg";
@@ -9,6 +10,10 @@ const UAV_FIELDS = ["speed_mps", "battery_wh", "soc_min"];
 const CHARGER_FIELDS = ["tx_power_dbw", "tx_gain_dbi", "rx_gain_dbi", "frequency_hz", "rf_dc_efficiency",
                         "activation_power_dbw", "hover_height_m", "max_charge_power_w"];
 const EXPORT_NAMES = { geojson: "route.geojson", plan: "route.plan", wpl: "route.waypoints" };
+const FLEET_EXPORT_NAME = "fleet.geojson";
+const FLEET_NO_EXPORT = "not available for a fleet yet: QGroundControl files per UAV are still to come "
+  + "(POST /route answers 422 for this format with uavs); the GeoJSON export covers every UAV";
+const TIMELINE_KINDS = ["flight", "charge", "wait"];
 
 const $ = (id) => document.getElementById(id);
 const state = {
@@ -16,7 +21,7 @@ const state = {
   base: { x: 0, y: 0 },
   points: [],                 // [{x, y, id} | {lat, lon, id}]
   view: { cx: 0, cy: 0, half: 8000 },  // map centre and half-extent, metres (local frame)
-  result: null,               // the last POST /route body
+  result: null,               // the last POST /route body (a FleetResponse when it has `fleet`)
   solvedRequest: null,        // the request that produced it
   stale: false,
   bad: new Set(),             // route indices named by the last error
@@ -26,6 +31,9 @@ window.uavRoute = state;      // for debugging and the browser test
 function tripColour(k) {
   return k < PALETTE.length ? PALETTE[k] : `hsl(${(k * 137.508) % 360}, 65%, 45%)`;
 }
+
+const uavColour = tripColour;  // a fleet: one colour per UAV (request order), for its trips and points
+const isFleet = (result) => !!result && Array.isArray(result.fleet);
 
 // --- coordinates ---
 
@@ -106,6 +114,22 @@ function readNumber(id, { optional = false } = {}) {
   return value;
 }
 
+function readInteger(id, lo, hi) {
+  const el = $(id);
+  const text = el.value.trim();
+  const value = Number(text);
+  el.classList.remove("invalid");
+  if (text === "" || !Number.isInteger(value) || value < lo || value > hi) {
+    el.classList.add("invalid");
+    throw new Error(`${id.replace("fleet-", "")}: a whole number from ${lo} to ${hi} is required`);
+  }
+  return value;
+}
+
+function fleetSize() {
+  return readInteger("fleet-uavs", 1, 100);
+}
+
 function readOrigin() {
   const lat = readNumber("origin-lat", { optional: true });
   const lon = readNumber("origin-lon", { optional: true });
@@ -145,7 +169,23 @@ function buildRequest() {
     const origin = readOrigin();
     if (origin) request.origin = origin;
   }
+  const k = fleetSize();
+  if (k > 1) {  // a fleet (docs/API.md "Fleets"): `uavs` in place of `uav`, and the base's pads
+    const uav = request.uav;
+    delete request.uav;
+    request.uavs = Array.from({ length: k }, (_, u) => ({ id: `uav-${u + 1}`, ...uav }));
+    request.pads = readInteger("fleet-pads", 1, 1000);
+    request.objective = $("fleet-objective").value;
+  }
   return request;
+}
+
+function syncFleetInputs() {
+  let k = 1;
+  try { k = fleetSize(); } catch (err) { k = 1; }
+  $("fleet-pads").disabled = k <= 1;
+  $("fleet-objective").disabled = k <= 1;
+  $("fleet-hint").hidden = k <= 1;
 }
 
 function authHeaders() {
@@ -202,7 +242,14 @@ async function solve() {
     state.stale = false;
     state.bad = new Set();
     const ms = performance.now() - started;
-    setStatus(`solved: ${state.result.trips.length} trip(s) in ${ms.toFixed(0)} ms round trip`, "ok");
+    if (isFleet(state.result)) {
+      const r = state.result;
+      const trips = r.fleet.reduce((n, u) => n + u.trips.length, 0);
+      setStatus(`solved: ${r.fleet.length} UAVs, ${trips} trip(s), makespan ${fmtTime(r.makespan_s)} `
+        + `in ${ms.toFixed(0)} ms round trip`, "ok");
+    } else {
+      setStatus(`solved: ${state.result.trips.length} trip(s) in ${ms.toFixed(0)} ms round trip`, "ok");
+    }
     renderResults();
     renderTable();
     draw();
@@ -215,6 +262,10 @@ async function solve() {
 
 async function download(format) {
   if (!state.result) return;
+  if (isFleet(state.result)) {
+    if (format === "geojson") downloadFleet();
+    return;
+  }
   const status = $("download-status");
   status.textContent = "";
   const body = { request: state.solvedRequest, route: state.result.route,
@@ -227,17 +278,60 @@ async function download(format) {
       return;
     }
     const blob = await response.blob();
-    const url = URL.createObjectURL(blob);
-    const link = document.createElement("a");
-    link.href = url;
-    link.download = EXPORT_NAMES[format];
-    document.body.appendChild(link);
-    link.click();
-    link.remove();
-    setTimeout(() => URL.revokeObjectURL(url), 1000);
+    saveBlob(blob, EXPORT_NAMES[format]);
     status.textContent = `${EXPORT_NAMES[format]}: ${blob.size} bytes`;
   } catch (err) {
     status.textContent = `export failed: ${err.message}`;
+  }
+}
+
+function saveBlob(blob, name) {
+  const url = URL.createObjectURL(blob);
+  const link = document.createElement("a");
+  link.href = url;
+  link.download = name;
+  document.body.appendChild(link);
+  link.click();
+  link.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 1000);
+}
+
+async function downloadFleet() {
+  // POST /web/export renders one UAV's route; a fleet's GeoJSON comes from POST /route?format=geojson
+  // with the request that was solved: the server plans it again, so say whether the routes match the map.
+  const status = $("download-status");
+  status.textContent = "";
+  const button = document.querySelector('#downloads button[data-format="geojson"]');
+  button.disabled = true;
+  status.textContent = "planning the fleet again for its GeoJSON…";
+  try {
+    const response = await fetch("/route?format=geojson", {
+      method: "POST", headers: authHeaders(), body: JSON.stringify(state.solvedRequest) });
+    if (!response.ok) {
+      const { text } = await errorText(response);
+      status.textContent = "GeoJSON export refused";
+      setStatus(`GeoJSON export: ${text}`, "error");
+      return;
+    }
+    const text = await response.text();
+    let same = null;
+    try {
+      const doc = JSON.parse(text);
+      const routes = ((doc.fleet && doc.fleet.uavs) || []).map((u) => JSON.stringify(u.route));
+      same = routes.length === state.result.fleet.length
+        && state.result.fleet.every((u, k) => JSON.stringify(u.route) === routes[k]);
+    } catch (err) {
+      same = null;
+    }
+    const blob = new Blob([text], { type: response.headers.get("content-type") || "application/geo+json" });
+    saveBlob(blob, FLEET_EXPORT_NAME);
+    status.textContent = `${FLEET_EXPORT_NAME}: ${blob.size} bytes`
+      + (same === true ? " (planned again: the same routes as the map)"
+        : same === false ? " (planned again: routes differ from the map; press Solve to compare)" : "");
+  } catch (err) {
+    status.textContent = `export failed: ${err.message}`;
+  } finally {
+    button.disabled = !state.result;
   }
 }
 
@@ -294,31 +388,50 @@ function draw() {
     el("text", { class: "zone-label", x: bx + zone * k * 0.72 + 4, y: by - zone * k * 0.72 }, svg, "charging zone");
   }
   if (state.result) {
-    const reach = state.result.max_trip_distance_m / 2;
+    const reach = (isFleet(state.result)
+      ? Math.max(0, ...state.result.fleet.map((u) => u.max_trip_distance_m || 0))
+      : state.result.max_trip_distance_m) / 2;
     el("circle", { class: "reach", cx: bx, cy: by, r: reach * k }, svg);
     el("text", { class: "reach-label", x: bx + 4, y: by - reach * k - 4 }, svg, `reach ${fmtDist(reach)} (one trip out and back)`);
   }
 
   // trips
   const soc = new Map();
-  if (state.result) {
+  const servedBy = new Map();  // a fleet: point index -> [UAV index, trip]
+  const drawTrip = (trip, colour, attrs, title) => {
     const nodes = [state.base, ...state.points];
-    const routeOk = state.result.route.every((i) => i < nodes.length);
+    const seq = [0, ...trip.points, 0].map((i) => project(toLocal(nodes[i])));
+    const line = el("polyline", { class: `trip${state.stale ? " stale" : ""}`, ...attrs, stroke: colour,
+                                  points: seq.map(([x, y]) => `${x.toFixed(1)},${y.toFixed(1)}`).join(" ") }, svg);
+    el("title", {}, line, title);
+    for (let j = 0; j + 1 < seq.length; j++) {  // a direction arrow at each leg's midpoint
+      const [x1, y1] = seq[j], [x2, y2] = seq[j + 1];
+      if (Math.hypot(x2 - x1, y2 - y1) < 24) continue;
+      const angle = (Math.atan2(y2 - y1, x2 - x1) * 180) / Math.PI;
+      el("path", { class: `arrow${state.stale ? " stale" : ""}`, d: "M -6 -4.5 L 6 0 L -6 4.5 z", fill: colour,
+                   transform: `translate(${((x1 + x2) / 2).toFixed(1)},${((y1 + y2) / 2).toFixed(1)}) rotate(${angle.toFixed(1)})` }, svg);
+    }
+  };
+  const tripText = (trip) => `${trip.points.length} point(s), ${fmtDist(trip.distance_m)}, `
+    + `SOC at return ${pct(trip.soc_at_return)}, hover charge ${fmtTime(trip.hover_charge_s)}`;
+  const routeFits = (route) => route.every((i) => i >= 0 && i <= state.points.length);
+  if (isFleet(state.result)) {
+    state.result.fleet.forEach((u, k) => {
+      if (!routeFits(u.route)) return;  // a start (-1) or a charging site: not drawn by this page
+      const colour = uavColour(k);
+      u.trips.forEach((trip, t) => {
+        drawTrip(trip, colour, { "data-uav": u.uav, "data-trip": t },
+                 `${u.uav}, trip ${t + 1} of ${u.trips.length}: ${tripText(trip)}`
+                 + (trip.wait_s > 0 ? `, then waits ${fmtTime(trip.wait_s)} for a pad` : ""));
+        for (const i of trip.points) servedBy.set(i, [k, t]);
+      });
+      for (const leg of u.legs) if (leg.to > 0) soc.set(leg.to, leg.soc_arrive);
+    });
+  } else if (state.result) {
+    const routeOk = state.result.route.every((i) => i <= state.points.length);
     state.result.trips.forEach((trip, t) => {
       if (!routeOk) return;
-      const colour = tripColour(t);
-      const seq = [0, ...trip.points, 0].map((i) => project(toLocal(nodes[i])));
-      const line = el("polyline", { class: `trip${state.stale ? " stale" : ""}`, "data-trip": t, stroke: colour,
-                                    points: seq.map(([x, y]) => `${x.toFixed(1)},${y.toFixed(1)}`).join(" ") }, svg);
-      el("title", {}, line, `trip ${t + 1}: ${trip.points.length} point(s), ${fmtDist(trip.distance_m)}, `
-        + `SOC at return ${pct(trip.soc_at_return)}, hover charge ${fmtTime(trip.hover_charge_s)}`);
-      for (let j = 0; j + 1 < seq.length; j++) {  // a direction arrow at each leg's midpoint
-        const [x1, y1] = seq[j], [x2, y2] = seq[j + 1];
-        if (Math.hypot(x2 - x1, y2 - y1) < 24) continue;
-        const angle = (Math.atan2(y2 - y1, x2 - x1) * 180) / Math.PI;
-        el("path", { class: `arrow${state.stale ? " stale" : ""}`, d: "M -6 -4.5 L 6 0 L -6 4.5 z", fill: colour,
-                     transform: `translate(${((x1 + x2) / 2).toFixed(1)},${((y1 + y2) / 2).toFixed(1)}) rotate(${angle.toFixed(1)})` }, svg);
-      }
+      drawTrip(trip, tripColour(t), { "data-trip": t }, `trip ${t + 1}: ${tripText(trip)}`);
     });
     for (const leg of state.result.legs) if (leg.to !== 0) soc.set(leg.to, leg.soc_arrive);
   }
@@ -330,7 +443,17 @@ function draw() {
     const [px, py] = project(toLocal(p));
     const dot = el("circle", { class: `task${state.bad.has(index) ? " bad" : ""}`, cx: px, cy: py, r: many ? 3 : 5,
                                "data-index": index }, svg);
-    el("title", {}, dot, `point ${index}${p.id ? ` (${p.id})` : ""}: ${describe(p)} — right-click to remove`);
+    let servedText = "";
+    if (servedBy.has(index) && !state.stale) {  // a fleet: the dot's ring in the colour of the UAV serving it
+      const [k, t] = servedBy.get(index);
+      const u = state.result.fleet[k];
+      dot.setAttribute("data-uav", u.uav);
+      dot.setAttribute("data-trip", String(t));
+      dot.classList.add("served");
+      if (!state.bad.has(index)) dot.style.stroke = uavColour(k);
+      servedText = `, served by ${u.uav} (trip ${t + 1})`;
+    }
+    el("title", {}, dot, `point ${index}${p.id ? ` (${p.id})` : ""}: ${describe(p)}${servedText} — right-click to remove`);
     dot.addEventListener("contextmenu", (event) => {
       event.preventDefault();
       state.points.splice(i, 1);
@@ -348,6 +471,15 @@ function draw() {
                                 width: 2 * size, height: 2 * size, "data-index": 0 }, svg);
   el("title", {}, baseMark, `base station: ${describe(state.base)}`);
   el("text", { class: "point-label", x: bx + 10, y: by + 16 }, svg, "base");
+  if (isFleet(state.result)) {  // a legend: one swatch per UAV
+    const legend = el("g", { class: "legend" }, svg);
+    const rows = state.result.fleet.slice(0, 24);
+    el("rect", { class: "legend-box", x: w - 130, y: 8, width: 122, height: 10 + 16 * rows.length, rx: 4 }, legend);
+    rows.forEach((u, k) => {
+      el("rect", { x: w - 122, y: 15 + 16 * k, width: 12, height: 12, rx: 2, fill: uavColour(k) }, legend);
+      el("text", { x: w - 104, y: 25 + 16 * k }, legend, `${u.uav}: ${u.trips.length} trip(s)`);
+    });
+  }
 
   // scale bar
   const bar = niceStep(state.view.half);
@@ -414,12 +546,7 @@ function renderTable() {
   });
 }
 
-function renderResults() {
-  const r = state.result;
-  const results = $("results");
-  results.dataset.trips = String(r.trips.length);
-  const summary = $("summary");
-  summary.replaceChildren();
+function summaryList() {
   const dl = document.createElement("dl");
   const item = (label, value, title = "") => {
     const div = document.createElement("div");
@@ -428,6 +555,61 @@ function renderResults() {
     if (title) div.title = title;
     div.append(dt, dd); dl.append(div);
   };
+  return [dl, item];
+}
+
+function decodingItems(item, r) {
+  const d = r.decoding || {};
+  item("decoding", `${d.strategy || "?"}${d.width ? ` ×${d.width}` : ""}${d.refined ? " + refine" : ""}`);
+  item("compute", `${(d.compute_ms ?? 0).toFixed(1)} ms`, d.budget_ms ? `budget ${d.budget_ms} ms` : "");
+  item("model", (r.model && r.model.name) || "?", (r.model && r.model.version) || "");
+  return d;
+}
+
+function fallbackNote(d) {
+  const note = document.createElement("p");
+  note.className = "note";
+  note.textContent = `classical fallback: ${d.fallback_reason || "the learned policy was not used"}`;
+  return note;
+}
+
+function setDownloads(fleet) {
+  document.querySelectorAll("#downloads button").forEach((b) => {
+    const unavailable = fleet && b.dataset.format !== "geojson";
+    b.disabled = unavailable;
+    if (unavailable) b.title = FLEET_NO_EXPORT;
+    else b.removeAttribute("title");
+  });
+  const origin = state.solvedRequest.origin;
+  $("download-status").textContent = state.mode === "xy" && !origin
+    ? "set the base position (WGS84) to export geographic files" : "";
+}
+
+function clearResults() {
+  const results = $("results");
+  results.dataset.trips = "0";
+  results.dataset.uavs = "0";
+  $("summary").replaceChildren();
+  $("trips").replaceChildren();
+  $("timeline-wrap").replaceChildren();
+  $("timeline-wrap").hidden = true;
+  document.querySelectorAll("#downloads button").forEach((b) => { b.disabled = true; b.removeAttribute("title"); });
+}
+
+function renderResults() {
+  const r = state.result;
+  if (isFleet(r)) {
+    renderFleetResults();
+    return;
+  }
+  const results = $("results");
+  results.dataset.trips = String(r.trips.length);
+  results.dataset.uavs = "1";
+  $("timeline-wrap").replaceChildren();
+  $("timeline-wrap").hidden = true;
+  const summary = $("summary");
+  summary.replaceChildren();
+  const [dl, item] = summaryList();
   item("mission time", fmtTime(r.mission_time_s), `${r.mission_time_s.toFixed(1)} s`);
   item("flight", fmtTime(r.flight_time_s), `${r.flight_time_s.toFixed(1)} s`);
   item("hover charging", fmtTime(r.hover_charge_time_s), "hover before each departure after the first");
@@ -435,21 +617,10 @@ function renderResults() {
     ? "after landing; not counted in the mission" : "");
   item("distance", fmtDist(r.distance_m));
   item("trips", String(r.trips.length));
-  const d = r.decoding || {};
-  item("decoding", `${d.strategy || "?"}${d.width ? ` ×${d.width}` : ""}${d.refined ? " + refine" : ""}`);
-  item("compute", `${(d.compute_ms ?? 0).toFixed(1)} ms`, d.budget_ms ? `budget ${d.budget_ms} ms` : "");
-  item("model", (r.model && r.model.name) || "?", (r.model && r.model.version) || "");
+  const d = decodingItems(item, r);
   summary.append(dl);
-  if (d.fallback) {
-    const note = document.createElement("p");
-    note.className = "note";
-    note.textContent = `classical fallback: ${d.fallback_reason || "the learned policy was not used"}`;
-    summary.append(note);
-  }
-  document.querySelectorAll("#downloads button").forEach((b) => { b.disabled = false; });
-  const origin = state.solvedRequest.origin;
-  $("download-status").textContent = state.mode === "xy" && !origin
-    ? "set the base position (WGS84) to export geographic files" : "";
+  if (d.fallback) summary.append(fallbackNote(d));
+  setDownloads(false);
 
   const trips = $("trips");
   trips.replaceChildren();
@@ -511,6 +682,147 @@ function renderResults() {
   trips.append(table);
 }
 
+function renderFleetResults() {
+  const r = state.result;
+  const results = $("results");
+  const nTrips = r.fleet.reduce((n, u) => n + u.trips.length, 0);
+  results.dataset.trips = String(nTrips);
+  results.dataset.uavs = String(r.fleet.length);
+  const summary = $("summary");
+  summary.replaceChildren();
+  const [dl, item] = summaryList();
+  item("makespan", fmtTime(r.makespan_s), `${r.makespan_s.toFixed(1)} s: when the last UAV finishes`);
+  item("total time", fmtTime(r.total_time_s), `${r.total_time_s.toFixed(1)} s: every UAV's finish time, summed`);
+  item("flight", fmtTime(r.flight_time_s), `${r.flight_time_s.toFixed(1)} s, all UAVs`);
+  const waited = r.fleet.reduce((s, u) => s + (u.wait_s || 0), 0);
+  item("pad waits", fmtTime(waited), "time landed waiting for a free pad, all UAVs");
+  item("UAVs", String(r.fleet.length));
+  item("pads", String(r.pads));
+  item("trips", String(nTrips));
+  item("objective", r.objective === "total_time" ? "total time" : r.objective || "?");
+  const d = decodingItems(item, r);
+  summary.append(dl);
+  if (d.fallback) summary.append(fallbackNote(d));
+  setDownloads(true);
+  renderTimeline();
+
+  const trips = $("trips");
+  trips.replaceChildren();
+  const table = document.createElement("table");
+  table.className = "fleet";
+  const head = document.createElement("tr");
+  for (const label of ["UAV / trip", "points", "distance", "flight", "SOC at return", "hover charge",
+                       "pad wait", "charge starts", "finish"]) {
+    const th = document.createElement("th"); th.textContent = label; head.append(th);
+  }
+  table.append(head);
+  const td = (tr, text, cls = "") => { const c = document.createElement("td"); c.textContent = text; if (cls) c.className = cls; tr.append(c); return c; };
+  const showTrips = nTrips <= 60;
+  r.fleet.forEach((u, k) => {
+    const tr = document.createElement("tr");
+    tr.className = "uav-row";
+    tr.dataset.uav = u.uav;
+    const first = td(tr, "");
+    const sw = document.createElement("span"); sw.className = "swatch"; sw.style.background = uavColour(k);
+    first.append(sw, document.createTextNode(u.uav));
+    const nPoints = u.trips.reduce((n, t) => n + t.points.length, 0);
+    td(tr, `${u.trips.length} trip(s), ${nPoints} point(s)`, "pts");
+    td(tr, fmtDist(u.distance_m));
+    td(tr, fmtTime(u.flight_time_s));
+    td(tr, "");
+    td(tr, fmtTime(u.hover_charge_time_s));
+    td(tr, fmtTime(u.wait_s));
+    td(tr, "");
+    td(tr, fmtTime(u.finish_s)).title = `${u.finish_s.toFixed(1)} s on the fleet clock`;
+    table.append(tr);
+    const tripRows = [];
+    u.trips.forEach((trip, t) => {
+      const row = document.createElement("tr");
+      row.className = "fleet-trip-row";
+      row.dataset.uav = u.uav;
+      td(row, `  trip ${t + 1}`);
+      td(row, trip.points.map(pointLabel).join(" → "), "pts");
+      td(row, fmtDist(trip.distance_m));
+      td(row, fmtTime(trip.flight_s));
+      td(row, pct(trip.soc_at_return));
+      td(row, fmtTime(trip.hover_charge_s));
+      td(row, trip.wait_s > 0 ? fmtTime(trip.wait_s) : "");
+      td(row, trip.charge_start_s == null ? "" : fmtTime(trip.charge_start_s));
+      td(row, "");
+      if (!showTrips) row.hidden = true;
+      tripRows.push(row);
+      table.append(row);
+    });
+    first.addEventListener("click", () => tripRows.forEach((row) => { row.hidden = !row.hidden; }));
+  });
+  trips.append(table);
+}
+
+function renderTimeline() {
+  // A Gantt chart of r.timeline: one row per UAV, one rect per stretch, x and width in proportion to time.
+  const r = state.result;
+  const wrap = $("timeline-wrap");
+  wrap.replaceChildren();
+  wrap.hidden = false;
+  const heading = document.createElement("h2");
+  heading.textContent = "Timeline ";
+  const sub = document.createElement("span");
+  sub.className = "sub";
+  sub.textContent = `${r.fleet.length} UAVs, ${r.pads} pad(s) at the base; hover a bar for its times`;
+  heading.append(sub);
+  wrap.append(heading);
+  const labelW = 64, rowH = 16, gap = 6, top = 4, axisH = 22, right = 14;
+  const W = Math.max(480, (wrap.clientWidth || $("results").clientWidth || 900) - 4);
+  const plotW = W - labelW - right;
+  const H = top + r.fleet.length * (rowH + gap) + axisH;
+  const end = Math.max(r.makespan_s, ...r.timeline.map((e) => e.end_s), 1e-9);
+  const sx = plotW / end;
+  const svg = el("svg", { id: "timeline", width: W, height: H, viewBox: `0 0 ${W} ${H}`,
+                          "data-scale": String(sx), "aria-label": "fleet timeline" });
+  wrap.append(svg);
+  const rowOf = new Map(r.fleet.map((u, k) => [u.uav, k]));
+  const y = (k) => top + k * (rowH + gap);
+  // axis in minutes
+  const axis = el("g", { class: "axis" }, svg);
+  const minutes = end / 60;
+  const step = niceStep(minutes);
+  const yAxis = top + r.fleet.length * (rowH + gap);
+  for (let m = 0; m <= minutes + 1e-9; m += step) {
+    const x = labelW + m * 60 * sx;
+    el("line", { x1: x, y1: top - 2, x2: x, y2: yAxis + 3 }, axis);
+    el("text", { x, y: yAxis + 15, "text-anchor": "middle" }, axis, `${+m.toFixed(2)}`);
+  }
+  el("text", { class: "unit", x: W - 2, y: yAxis + 15, "text-anchor": "end" }, axis, "min");
+  r.fleet.forEach((u, k) => {
+    el("text", { class: "uav-label", x: labelW - 6, y: y(k) + rowH - 4, "text-anchor": "end" }, svg, u.uav);
+    el("line", { class: "row-line", x1: labelW, y1: y(k) + rowH / 2, x2: labelW + u.finish_s * sx, y2: y(k) + rowH / 2 }, svg);
+  });
+  for (const e of r.timeline) {
+    const k = rowOf.get(e.uav);
+    if (k === undefined) continue;
+    const kind = TIMELINE_KINDS.includes(e.kind) ? e.kind : "other";
+    const inset = kind === "flight" ? 0 : 3;
+    const rect = el("rect", { class: kind, x: (labelW + e.start_s * sx).toFixed(3), y: y(k) + inset,
+                              width: ((e.end_s - e.start_s) * sx).toFixed(3), height: rowH - 2 * inset,
+                              "data-uav": e.uav, "data-kind": e.kind, "data-trip": e.trip,
+                              "data-start": e.start_s, "data-end": e.end_s }, svg);
+    if (kind !== "wait") rect.setAttribute("fill", uavColour(k));
+    const what = e.kind === "flight" ? `trip ${e.trip + 1}`
+      : e.kind === "charge" ? `charges after trip ${e.trip + 1}` : `waits for a pad after trip ${e.trip + 1}`;
+    const where = [e.site ? `at ${e.site}` : "", e.pad == null ? "" : `pad ${e.pad + 1}`].filter(Boolean).join(", ");
+    el("title", {}, rect, `${e.uav} ${e.kind}: ${what}${where ? ` (${where})` : ""}\n`
+      + `${fmtTime(e.start_s)} → ${fmtTime(e.end_s)} (${fmtTime(e.end_s - e.start_s)})`);
+  }
+  const legend = document.createElement("p");
+  legend.className = "hint timeline-legend";
+  for (const [cls, text] of [["flight", "flight"], ["charge", "charging on a pad"], ["wait", "landed, waiting for a pad"]]) {
+    const sw = document.createElement("span");
+    sw.className = `swatch ${cls}`;
+    legend.append(sw, document.createTextNode(`${text}   `));
+  }
+  wrap.append(legend);
+}
+
 // --- interaction ---
 
 function fitView() {
@@ -555,10 +867,7 @@ function switchMode(mode) {
   state.view.cy = 0;
   state.result = null;
   state.solvedRequest = null;
-  $("results").dataset.trips = "0";
-  $("summary").replaceChildren();
-  $("trips").replaceChildren();
-  document.querySelectorAll("#downloads button").forEach((b) => { b.disabled = true; });
+  clearResults();
   setStatus("");
   renderTable();
   draw();
@@ -620,7 +929,9 @@ function init() {
   document.querySelectorAll("#panel details input, #panel details select, #origin-section input").forEach((input) => {
     input.addEventListener("change", () => { markStale(); draw(); });
   });
-  window.addEventListener("resize", draw);
+  $("fleet-uavs").addEventListener("input", syncFleetInputs);
+  window.addEventListener("resize", () => { draw(); if (isFleet(state.result)) renderTimeline(); });
+  syncFleetInputs();
   renderTable();
   draw();
 }
