@@ -95,7 +95,7 @@ def peer_row(fleet: FleetInstance, run, wall_ms: float) -> dict:
         "wait_s": round(sum(u.total_wait_s for u in ev.uavs), 3),
         "trips": sum(len(u.evaluation.trips) for u in ev.uavs),
         "strategy": f"{PEER}{'+ordered' if run.ordered else ''}",
-        "model_makespan_s": round(run.model_makespan_s, 3),
+        "model_makespan_s": "" if run.model_makespan_s is None else round(run.model_makespan_s, 3),
     }
 
 
@@ -164,7 +164,7 @@ def run_fleet(
                             print(
                                 f"{preset} {set_name} n={n} U={n_uavs} pads={pads} {limit_ms} ms: {PEER} "
                                 f"{row.get('makespan_s', float('nan')):.0f} s ({row['wall_ms']:.0f} ms, "
-                                f"model {row.get('model_makespan_s', float('nan')):.0f} s) {row['status']}",
+                                f"model {row.get('model_makespan_s') or float('nan'):.0f} s) {row['status']}",
                                 flush=True,
                             )
     fields = list(dict.fromkeys(k for row in rows for k in row))
