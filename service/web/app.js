@@ -807,6 +807,9 @@ function renderTimeline() {
                               "data-uav": e.uav, "data-kind": e.kind, "data-trip": e.trip,
                               "data-start": e.start_s, "data-end": e.end_s }, svg);
     if (kind !== "wait") rect.setAttribute("fill", uavColour(k));
+    const trip = () => document.querySelectorAll(`#map polyline.trip[data-uav="${CSS.escape(e.uav)}"][data-trip="${e.trip}"]`);
+    rect.addEventListener("mouseenter", () => trip().forEach((line) => line.classList.add("hl")));
+    rect.addEventListener("mouseleave", () => trip().forEach((line) => line.classList.remove("hl")));
     const what = e.kind === "flight" ? `trip ${e.trip + 1}`
       : e.kind === "charge" ? `charges after trip ${e.trip + 1}` : `waits for a pad after trip ${e.trip + 1}`;
     const where = [e.site ? `at ${e.site}` : "", e.pad == null ? "" : `pad ${e.pad + 1}`].filter(Boolean).join(", ");
