@@ -371,11 +371,15 @@ FLEET_INTRO = (
     "3 pads, n = 50, 200, 500 of the benchmark sets; `auto` is `service.planning.fleet.plan_fleet` "
     "(trips from the learned planner, LPT scheduling with the pads simulated, iterated local search "
     "between UAVs), `round-robin` plans one route with the same planner and budget and deals its trips "
-    "out in turn. Every answer re-checked by `service.core.fleet.evaluate_fleet`. No PyVRP or OR-Tools "
-    "fleet model yet: PyVRP's `max_distance` bounds a route, not each trip between reloads, and neither "
-    "models pads shared over time. Run on 2 shared cores with a load average of about 5-6 (other jobs "
-    "running): wall times and the budget-bound quality are pessimistic, and the learned planner's trips "
-    "at a given budget vary with the load (round-robin at 1 s is sometimes worse than at 200 ms)."
+    "out in turn, and `ortools-fleet` is the peer (benchmarks/peers/ortools_fleet.py): an OR-Tools "
+    "routing model of the fleet, the UAVs as vehicles, optional base copies as recharge stops with an "
+    "energy dimension that bounds each trip, a conservative recharge-time estimate in the time "
+    "dimension and the makespan as its global span, searched by guided local search from a sweep "
+    "start, at the same budgets and with 10 s. It has no pads (neither OR-Tools nor PyVRP models a "
+    "resource shared over time): its routes are evaluated by `service.core.fleet.evaluate_fleet`, "
+    "which adds the pad waits, and the makespan shown is the evaluator's. Every answer re-checked by "
+    "the evaluator; a peer answer that fails it counts as a failure. Wall times are pessimistic on 2 "
+    "shared cores, and the learned planner's trips at a given budget vary with the load."
 )
 
 
