@@ -116,7 +116,7 @@ def plan_fleet(
     if fleet.sites:
 
         def base_plan(alone: FleetInstance, share: Budget) -> FleetPlan:
-            return plan_fleet(alone, planner, options, share, search=False)
+            return plan_fleet(alone, planner, options, share, search=True)
 
         routes, cost, strategy, timed, _ = plan_fleet_sites(
             fleet, planner, options, budget, search, base_plan

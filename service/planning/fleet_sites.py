@@ -38,7 +38,7 @@ from service.timing import Budget
 
 START = -1
 TRIP_SHARE = 0.6  # of the budget for planning the trips of every site; the rest schedules, searches
-BASE_SHARE = 0.25  # of the budget for the base-alone start (its trips and schedule, no search)
+BASE_SHARE = 0.4  # of the budget for the base-alone plan (section 7's planner and search), a start
 SEARCH_RESERVE_S = 0.003  # kept after the search for building the routes and their final check
 UNBOUNDED_SEARCH_S = 10.0
 
@@ -497,11 +497,11 @@ def plan_fleet_sites(
 ):
     """Routes for every UAV over several charging sites within `budget` (section 8); every answer
     passes `evaluate_fleet`. `base_plan(fleet, budget)`, when given, plans the base alone (section 7,
-    no search): its schedule is one more start. Returns (routes, cost, strategy, stages: [(name, ms, objective)], the scheduler)."""
+    with its search): its schedule is one more start. Returns (routes, cost, strategy, stages: [(name, ms, objective)], the scheduler)."""
     t0 = time.perf_counter()
     base_state = None
     if base_plan is not None and fleet.site_reach()[:, 1:, 0].any(axis=0).all():
-        # the base alone (section 7's planner, without its search) as a start: every point from the base
+        # the base alone (section 7's planner and search) as a start: every point from the base
         routes = base_plan(base_only(fleet), budget.split(BASE_SHARE)).routes
         base_state = state_of_routes(fleet, routes)
     trips = plan_site_trips(fleet, planner, options, budget.split(TRIP_SHARE))
