@@ -28,7 +28,9 @@ Suites set the defaults; every flag overrides its part:
   benchmarks/decoding_value.py).
 
 - `fleet`: fleets at one base (2-8 UAVs, 1 or 3 pads, n = 50-500), the fleet planner against
-  round-robin at 200 ms and 1 s (benchmarks/fleet.py).
+  round-robin at 200 ms and 1 s (benchmarks/fleet.py);
+- `fleet-sites`: fleets with 2 or 3 charging sites on a 10 km map, the fleet planner against
+  itself at the base only and round-robin at 200 ms and 1 s (benchmarks/fleet_sites.py).
 
 Writes raw.csv (one row per method and instance; `wall`: per request), summary.csv, results.md and
 one gap-against-latency PNG per size (not `wall`) into --out (default: a new folder
@@ -131,6 +133,14 @@ SUITES = {
 }
 SUITES["large-short"] = dict(  # the large suite with the base at a corner: short trips, R/s 2.0-2.4
     SUITES["large"], sets=["uniform-corner", "clustered-corner"]
+)
+SUITES["fleet-sites"] = dict(  # benchmarks/fleet_sites.py: several charging sites
+    SUITES["large"],
+    sizes=[50, 200, 500],
+    sets=["uniform-centre", "clustered"],
+    budgets=[200, 1000],
+    presets=["limited", "paper"],
+    methods=["auto"],
 )
 SUITES["value"] = {  # benchmarks/decoding_value.py: the decoding-value table auto chooses by
     "sizes": [20, 50, 100, 200, 500],
@@ -262,6 +272,11 @@ def run(args: argparse.Namespace) -> int:
 
         command = f"uav-route bench {' '.join(shlex.quote(a) for a in command_line(args))}".rstrip()
         return run_wall(args, config, command)
+    if config["suite"] == "fleet-sites":
+        from benchmarks.fleet_sites import run as run_fleet_sites
+
+        command = f"uav-route bench {' '.join(shlex.quote(a) for a in command_line(args))}".rstrip()
+        return run_fleet_sites(args, config["out"], command, machine_description(), versions())
     if config["suite"] == "value":
         from benchmarks.decoding_value import run_value
 
