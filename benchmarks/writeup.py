@@ -383,6 +383,29 @@ FLEET_INTRO = (
 )
 
 
+SITES_INTRO = (
+    "Does a second or third charging site pay, and does the planner use it? `uav-route bench --suite "
+    "fleet-sites --out benchmarks/results/fleet_sites` (benchmarks/fleet_sites.py): seeded fleets on a "
+    "10 km map, the base at the centre and 1 or 2 further sites at corners, one pad each; `auto` with "
+    "the sites against the same planner on the base alone (what a tool with one charging site "
+    "answers) and against round-robin, at the same budget. No peer: neither PyVRP nor OR-Tools "
+    "models trips that end at another charging site with its own pads."
+)
+
+
+VALUE_INTRO = (
+    "`uav-route bench --suite value --record-in checkpoints/policy/manifest.json` "
+    "(benchmarks/decoding_value.py) runs every way `auto` can start (Clarke-Wright, or one decoding "
+    "of the policy with Clarke-Wright as a second start) through `auto`'s own path on held-out "
+    "instances, per size band and range band, alone and refined at 10, 50, 200 and 1000 ms, and "
+    "stores the mean gaps in the policy's manifest; `auto` then runs the choice with the lowest "
+    "expected gap that the cost model says fits (docs/decoding.md). The plot is the paper's "
+    "decoding-width figure redone: the gap of each decoding alone against its wall time (top) and "
+    "refined against the total budget (bottom), by n. `--check` measures `auto` against `auto` "
+    "with the policy off on the benchmark's own instances, which the table never saw."
+)
+
+
 def build(results: Path, notes: Path | None) -> str:
     parts = [
         "# Benchmarks",
@@ -406,6 +429,7 @@ def build(results: Path, notes: Path | None) -> str:
         "```sh",
         "uav-route bench --out benchmarks/results/tables                 # n = 20..200, every method",
         "uav-route bench --suite large --out benchmarks/results/large    # n = 500, 1000",
+        "uav-route bench --suite large-short --out benchmarks/results/large_short  # the same, short trips",
         "uav-route bench --suite policy --out benchmarks/results/policy  # the policy alone vs PyVRP 10 s",
         "uav-route bench --suite wall --out benchmarks/results/wall      # budgets in the caller's wall time",
         "python benchmarks/load.py --out benchmarks/results/load         # HTTP load",
@@ -413,7 +437,7 @@ def build(results: Path, notes: Path | None) -> str:
         "uav-route bench --quick               # a smoke run in about a minute",
         "```",
         "",
-        "`benchmarks/run_full.sh` runs the first six in order. Without `--out`, `uav-route bench` "
+        "`benchmarks/run_full.sh` runs the first seven in order. Without `--out`, `uav-route bench` "
         "writes into a new `bench-results/<suite>-<UTC time>/` folder (git-ignored).",
         "",
         "## Setting",
@@ -468,6 +492,7 @@ def build(results: Path, notes: Path | None) -> str:
     for suite, title in (
         ("tables", "n = 20 to 200 (the paper's sizes)"),
         ("large", "Large missions, n = 500 and 1000"),
+        ("large_short", "Large missions with short trips (the base at a corner), n = 500 and 1000"),
         ("policy", "The policy alone against PyVRP with 10 s"),
     ):
         path = results / suite / "results.md"
@@ -507,6 +532,25 @@ def build(results: Path, notes: Path | None) -> str:
             )
             parts += [f"![gap against latency, {p.stem}](benchmarks/results/{suite}/{p.name})" for p in pngs]
             parts.append("")
+    value = results / "decoding_value" / "results.md"
+    if value.is_file():
+        header, tables = strip_title(value.read_text(encoding="utf-8"))
+        parts += [
+            "## What each decoding is worth: the table `auto` chooses by",
+            "",
+            VALUE_INTRO,
+            "",
+            header,
+            "",
+        ]
+        parts += [f"![gap against time by decoding](benchmarks/results/decoding_value/{p.name})"
+                  for p in sorted((results / "decoding_value").glob("decoding_value*.png"))]  # fmt: skip
+        check = results / "decoding_value_check" / "results.md"
+        if check.is_file():
+            check_header, check_tables = strip_title(check.read_text(encoding="utf-8"))
+            parts += ["", "### Out of the table's sample: auto with and without the policy", "", check_header, "",
+                      check_tables]  # fmt: skip
+        parts += ["", "### The table", "", tables, ""]
     wall = results / "wall" / "results.md"
     if wall.is_file():
         header, tables = strip_wall(wall.read_text(encoding="utf-8"))
@@ -533,6 +577,11 @@ def build(results: Path, notes: Path | None) -> str:
     if fleet.is_file():
         header, tables = strip_title(fleet.read_text(encoding="utf-8"))
         parts += ["## Fleets at one base (PROBLEM.md section 7)", "", FLEET_INTRO, "", header, "", tables, ""]
+    sites = results / "fleet_sites" / "results.md"
+    if sites.is_file():
+        header, tables = strip_title(sites.read_text(encoding="utf-8"))
+        parts += ["## Fleets with several charging sites (PROBLEM.md section 8)", "", SITES_INTRO, "", header, "",
+                  tables, ""]  # fmt: skip
     load = results / "load" / "load.md"
     if load.is_file():
         text = load.read_text(encoding="utf-8").replace("# Service load", "## Service load", 1)
