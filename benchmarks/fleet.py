@@ -63,11 +63,12 @@ def fleet_instance(
 
 def load_planner(model_dir: str):
     try:
-        from service.api.planning import resolve_model_dir
+        from service.api.planning import freeze_loaded_objects, resolve_model_dir
         from service.planning.learned import LearnedPlanner
 
         planner = LearnedPlanner.load(resolve_model_dir(Path(model_dir)), 1)
         planner.warm_up()
+        freeze_loaded_objects()  # as the server does: no full collection walks the model mid-plan
         return planner, planner.model.name
     except Exception as err:  # no model: the classical planner makes the trips
         print(

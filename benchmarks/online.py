@@ -893,6 +893,9 @@ def run_online(
     planner = LearnedPlanner.load(model_dir / "policy" if (model_dir / "policy").is_dir() else model_dir,
                                   threads=getattr(args, "threads", 1))  # fmt: skip
     planner.warm_up()
+    from service.api.planning import freeze_loaded_objects
+
+    freeze_loaded_objects()  # as the server does: no full collection walks the model mid-plan
     plan_fn = in_process_plan_fn(planner, cfg["budget_ms"])
     rows, events, missions = [], [], []
     latencies: dict[str, list[float]] = {p: [] for p in POLICIES if p != "naive"}
