@@ -136,7 +136,10 @@ def test_vectorised_evaluation_matches_a_plain_loop():
         assert_allclose(ev.legs.soc_depart[k], energy / E_FULL_J, rtol=1e-12)
         energy -= P_FLY_W * d / 10.0
         if b == 0:
-            energy = min(E_FULL_J, energy + float(inst.charger.approach_harvest_j(d, inst.speed_mps, inst.flight_power_w)))
+            energy = min(
+                E_FULL_J,
+                energy + float(inst.charger.approach_harvest_j(d, inst.speed_mps, inst.flight_power_w)),
+            )
             hovers.append((E_FULL_J - energy) / 87.6)
             assert_allclose(ev.legs.soc_arrive[k], energy / E_FULL_J, rtol=1e-12)
             energy = E_FULL_J
