@@ -1,7 +1,8 @@
 """The local search between a fleet's UAVs (PROBLEM.md section 7).
 
 Move a trip to another UAV, swap two trips, split a trip in two for an idle UAV, move one point
-between trips, and fly a trip straight from a UAV's start; first improvement, critical UAV (the
+between trips, merge two trips of one UAV into one (saving the recharge between them), and fly a
+trip straight from a UAV's start; first improvement, critical UAV (the
 one finishing last) first; then kicks (random trip moves) and search again, keeping the best
 (iterated local search).
 """
@@ -35,7 +36,7 @@ class LocalSearch(Scheduler):
 
     def neighbourhoods(self) -> tuple:
         """The moves tried in turn, each returning (state, key) of a first improvement or None."""
-        return (self._moves, self._swaps, self._splits, self._points, self._starts)
+        return (self._moves, self._swaps, self._splits, self._points, self._merges, self._starts)
 
     def iterated_search(self, s: State, deadline: float, rng: np.random.Generator) -> State:
         """`search`, then kicks (one or two trips, mostly the critical UAV's, to random UAVs that can
@@ -158,6 +159,30 @@ class LocalSearch(Scheduler):
                         c = self._try(t, best, deadline)
                         if c is not None:
                             return t, c
+        except TimeoutError:
+            return None
+        return None
+
+    def _merges(self, s, best, order, deadline):
+        """Two trips of one UAV flown as one (either way round the second), when that fits its
+        range: the recharge between them is saved."""
+        try:
+            for u in order:
+                ids = s.assign[u]
+                for i in range(len(ids)):
+                    for j in range(i + 1, len(ids)):
+                        a, b = s.trips[ids[i]], s.trips[ids[j]]
+                        for joined in (a + b, a + b[::-1]):
+                            merged = tuple(self.t.orient(list(joined)))
+                            if not self.can(u, merged):
+                                continue
+                            t = s.copy()
+                            t.trips[ids[i]] = merged
+                            t.trips[ids[j]] = ()
+                            t.assign[u] = [k for k in t.assign[u] if k != ids[j]]
+                            c = self._try(t, best, deadline)
+                            if c is not None:
+                                return t, c
         except TimeoutError:
             return None
         return None
