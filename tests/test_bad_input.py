@@ -346,3 +346,15 @@ def test_budget_above_the_server_limit_is_422_naming_the_field():
 def test_default_budget_above_the_limit_is_a_settings_error():
     with pytest.raises(ValueError, match="UAV_ROUTE_MAX_BUDGET_MS"):
         Settings(default_budget_ms=2000.0, max_budget_ms=1000.0)
+
+
+def test_parameters_that_make_no_model_name_the_charger_or_the_uav(client):
+    """Schema-valid parameters whose model overflows (found by the fuzz test): a 422 naming the
+    part at fault, the charger here (a 1e-308 Hz carrier), else the UAV."""
+    payload = {
+        "base": {"x": 0.0, "y": 0.0},
+        "points": [{"x": 0.0, "y": 0.0}],
+        "charger": {"activation_power_dbw": 0.0, "frequency_hz": 1.1125369292536007e-308},
+    }
+    body = assert_error(client.post("/route", json=payload), 422, "charger", [], "out of any usable range")
+    assert body["error"] == "the charger parameters are out of any usable range"

@@ -39,6 +39,18 @@ class ParsedRequest:
     options: PlanOptions
 
 
+def unusable_field(request: RouteRequest) -> str:
+    """Which parameters of a request that builds no usable model to name in its 422: `charger`
+    when the default UAV cannot fly one metre out and back with it, else the UAV (`uav`, or
+    `uavs` for a fleet)."""
+    try:
+        charger = ChargerParams(**request.charger.model_dump())
+        Instance.build([0.0, 0.0], [[1.0, 0.0]], charger=charger)
+    except Exception:
+        return "charger"
+    return "uavs" if request.uavs is not None else "uav"
+
+
 def request_to_instance(request: RouteRequest, max_points: int = DEFAULT_MAX_POINTS) -> ParsedRequest:
     """Validate beyond the schema and build the Instance; raises InstanceError naming the field."""
     if request.uavs is not None:  # never routed as one default UAV: service.api.fleet plans fleets

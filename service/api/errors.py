@@ -208,6 +208,7 @@ def install_handlers(app: FastAPI) -> None:
         )
 
 
-def unusable_parameters() -> ApiError:
-    """The 422 for uav/charger parameters that pass their field checks but make no usable model."""
-    return ApiError(422, "the uav/charger parameters are out of any usable range", "invalid_instance")
+def unusable_parameters(field: str) -> ApiError:
+    """The 422 for `field`'s parameters (`charger`, `uav` or `uavs`) that pass their field checks
+    but make no usable model."""
+    return ApiError(422, f"the {field} parameters are out of any usable range", "invalid_instance", field)

@@ -16,7 +16,14 @@ from typing import Any
 
 import numpy as np
 
-from service.api.convert import build_response, check_points, local_positions_m, plan_options, uav_params
+from service.api.convert import (
+    build_response,
+    check_points,
+    local_positions_m,
+    plan_options,
+    uav_params,
+    unusable_field,
+)
 from service.api.errors import ApiError, from_instance_error, unusable_parameters
 from service.api.planning import PlannerState, request_budget
 from service.api.schemas import LatLonChargingSite, LatLonPoint, LatLonStart, RouteRequest
@@ -212,7 +219,7 @@ def _request_fleet(request: RouteRequest, settings: Settings) -> tuple[FleetInst
         raise fleet_error(err) from None
     except (ValueError, ArithmeticError) as err:
         log.info("fleet parameters rejected: %s", err)
-        raise unusable_parameters() from None
+        raise unusable_parameters(unusable_field(request)) from None
 
 
 def _fleet_budget(request: RouteRequest, settings: Settings, started: float, fleet: FleetInstance) -> Budget:

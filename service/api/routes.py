@@ -19,7 +19,7 @@ from fastapi.responses import JSONResponse, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from pydantic import ValidationError
 
-from service.api.convert import ParsedRequest, build_response, request_to_instance
+from service.api.convert import ParsedRequest, build_response, request_to_instance, unusable_field
 from service.api.errors import ApiError, from_instance_error, from_validation_error, unusable_parameters
 from service.api.exports import FORMAT_MEDIA_TYPES, check_export_fields, render_body
 from service.api.fleet import route_fleet
@@ -217,7 +217,7 @@ def _parsed(request: RouteRequest, settings: Settings) -> ParsedRequest:
         raise from_instance_error(err) from None
     except (ValueError, ArithmeticError) as err:
         log.info("request parameters rejected: %s", err)
-        raise unusable_parameters() from None
+        raise unusable_parameters(unusable_field(request)) from None
 
 
 def _budget_ms(request: RouteRequest, settings: Settings) -> float:

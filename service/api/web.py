@@ -17,7 +17,7 @@ from fastapi import APIRouter, Depends, Query, Request
 from fastapi.responses import FileResponse, Response
 from pydantic import ValidationError
 
-from service.api.convert import build_response, request_to_instance
+from service.api.convert import build_response, request_to_instance, unusable_field
 from service.api.errors import ApiError, from_instance_error, from_validation_error, unusable_parameters
 from service.api.routes import require_api_key
 from service.api.schemas import RouteRequest
@@ -83,7 +83,7 @@ def export_sync(raw: bytes, fmt: str, max_points: int) -> tuple[bytes, str]:
     except InstanceError as err:
         raise from_instance_error(err) from None
     except (ValueError, ArithmeticError):
-        raise unusable_parameters() from None
+        raise unusable_parameters(unusable_field(request)) from None
     if len(route) > 2 * parsed.instance.n_points + 1:
         raise ApiError(422, "`route` is longer than any route of this request", "validation", "route")
     try:
