@@ -27,7 +27,7 @@ class LocalSearch(Scheduler):
             _, finish = self.cost(s)
             order = sorted(range(self.fleet.n_uavs), key=lambda u: -finish[u])
             for move in self.neighbourhoods():
-                found = move(s, best, order, deadline)
+                found = self._first_improvement(move(s, order), best, deadline)
                 if found is not None:
                     s, best = found
                     improved = True
@@ -35,7 +35,8 @@ class LocalSearch(Scheduler):
         return s
 
     def neighbourhoods(self) -> tuple:
-        """The moves tried in turn, each returning (state, key) of a first improvement or None."""
+        """The moves tried in turn, each `move(s, order)` yielding candidate states in the order
+        they are tried."""
         return (self._moves, self._swaps, self._splits, self._points, self._merges, self._starts)
 
     def iterated_search(self, s: State, deadline: float, rng: np.random.Generator) -> State:
@@ -64,47 +65,39 @@ class LocalSearch(Scheduler):
                 best_s, best_c = t, c
         return best_s
 
-    def _try(self, s: State, best, deadline):
-        if time.perf_counter() >= deadline:
-            raise TimeoutError
-        c = self.key(s)
-        return c if better(c, best) else None
-
-    def _moves(self, s, best, order, deadline):
-        try:
-            for a in order:
-                for pos, k in enumerate(s.assign[a]):
-                    for b in reversed(order):
-                        if b == a or not self.can(b, s.trips[k]):
-                            continue
-                        t = s.copy()
-                        t.assign[a].pop(pos)
-                        t.assign[b].append(k)
-                        c = self._try(t, best, deadline)
-                        if c is not None:
-                            return t, c
-                if self.fleet.objective == "makespan":
-                    break  # only the critical UAV's trips move
-        except TimeoutError:
-            return None
+    def _first_improvement(self, candidates, best, deadline):
+        """(state, key) of the first candidate better than `best`, or None (none, or the deadline)."""
+        for t in candidates:
+            if time.perf_counter() >= deadline:
+                return None
+            c = self.key(t)
+            if better(c, best):
+                return t, c
         return None
 
-    def _swaps(self, s, best, order, deadline):
-        try:
-            a = order[0]
-            for pa, ka in enumerate(s.assign[a]):
-                for b in order[1:]:
-                    for pb, kb in enumerate(s.assign[b]):
-                        if not (self.can(b, s.trips[ka]) and self.can(a, s.trips[kb])):
-                            continue
-                        t = s.copy()
-                        t.assign[a][pa], t.assign[b][pb] = kb, ka
-                        c = self._try(t, best, deadline)
-                        if c is not None:
-                            return t, c
-        except TimeoutError:
-            return None
-        return None
+    def _moves(self, s, order):
+        for a in order:
+            for pos, k in enumerate(s.assign[a]):
+                for b in reversed(order):
+                    if b == a or not self.can(b, s.trips[k]):
+                        continue
+                    t = s.copy()
+                    t.assign[a].pop(pos)
+                    t.assign[b].append(k)
+                    yield t
+            if self.fleet.objective == "makespan":
+                break  # only the critical UAV's trips move
+
+    def _swaps(self, s, order):
+        a = order[0]
+        for pa, ka in enumerate(s.assign[a]):
+            for b in order[1:]:
+                for pb, kb in enumerate(s.assign[b]):
+                    if not (self.can(b, s.trips[ka]) and self.can(a, s.trips[kb])):
+                        continue
+                    t = s.copy()
+                    t.assign[a][pa], t.assign[b][pb] = kb, ka
+                    yield t
 
     def _insert_at(self, trip: tuple[int, ...], point: int) -> int:
         """The cheapest position to insert `point` into `trip` (base at both ends)."""
@@ -115,107 +108,81 @@ class LocalSearch(Scheduler):
         delta = np.hypot(*(a - p).T) + np.hypot(*(b - p).T) - np.hypot(*(a - b).T)
         return int(np.argmin(delta))
 
-    def _points(self, s, best, order, deadline):
+    def _points(self, s, order):
         """Move one point of the critical UAV's trips into another UAV's trip (cheapest position)."""
-        try:
-            a = order[0]
-            for k in s.assign[a]:
-                trip = s.trips[k]
-                if len(trip) < 2:
-                    continue
-                for idx, point in enumerate(trip):
-                    rest = tuple(self.t.orient(list(trip[:idx] + trip[idx + 1 :])))
-                    for b in order[1:]:
-                        for kb in s.assign[b]:
-                            target = s.trips[kb]
-                            pos = self._insert_at(target, point)
-                            grown = tuple(self.t.orient([*target[:pos], point, *target[pos:]]))
-                            if not self.can(b, grown):
-                                continue
-                            t = s.copy()
-                            t.trips[k], t.trips[kb] = rest, grown
-                            c = self._try(t, best, deadline)
-                            if c is not None:
-                                return t, c
-        except TimeoutError:
-            return None
-        return None
-
-    def _splits(self, s, best, order, deadline):
-        try:
-            a = order[0]
-            ids = sorted(s.assign[a], key=lambda k: -self.t.get(a, s.trips[k])[1])
-            for k in ids[:3]:
-                trip = s.trips[k]
-                for cut in range(1, len(trip)):
-                    head, tail = self.t.orient(list(trip[:cut])), self.t.orient(list(trip[cut:]))
-                    for b in order[::-1]:
-                        if not (self.can(a, tuple(head)) and self.can(b, tuple(tail))):
+        a = order[0]
+        for k in s.assign[a]:
+            trip = s.trips[k]
+            if len(trip) < 2:
+                continue
+            for idx, point in enumerate(trip):
+                rest = tuple(self.t.orient(list(trip[:idx] + trip[idx + 1 :])))
+                for b in order[1:]:
+                    for kb in s.assign[b]:
+                        target = s.trips[kb]
+                        pos = self._insert_at(target, point)
+                        grown = tuple(self.t.orient([*target[:pos], point, *target[pos:]]))
+                        if not self.can(b, grown):
                             continue
                         t = s.copy()
-                        t.trips[k] = tuple(head)
-                        t.trips.append(tuple(tail))
-                        t.assign[b].append(len(t.trips) - 1)
-                        c = self._try(t, best, deadline)
-                        if c is not None:
-                            return t, c
-        except TimeoutError:
-            return None
-        return None
+                        t.trips[k], t.trips[kb] = rest, grown
+                        yield t
 
-    def _merges(self, s, best, order, deadline):
+    def _splits(self, s, order):
+        a = order[0]
+        ids = sorted(s.assign[a], key=lambda k: -self.t.get(a, s.trips[k])[1])
+        for k in ids[:3]:
+            trip = s.trips[k]
+            for cut in range(1, len(trip)):
+                head, tail = self.t.orient(list(trip[:cut])), self.t.orient(list(trip[cut:]))
+                for b in order[::-1]:
+                    if not (self.can(a, tuple(head)) and self.can(b, tuple(tail))):
+                        continue
+                    t = s.copy()
+                    t.trips[k] = tuple(head)
+                    t.trips.append(tuple(tail))
+                    t.assign[b].append(len(t.trips) - 1)
+                    yield t
+
+    def _merges(self, s, order):
         """Two trips of one UAV flown as one (either way round the second), when that fits its
         range: the recharge between them is saved."""
-        try:
-            for u in order:
-                ids = s.assign[u]
-                for i in range(len(ids)):
-                    for j in range(i + 1, len(ids)):
-                        a, b = s.trips[ids[i]], s.trips[ids[j]]
-                        for joined in (a + b, a + b[::-1]):
-                            merged = tuple(self.t.orient(list(joined)))
-                            if not self.can(u, merged):
-                                continue
-                            t = s.copy()
-                            t.trips[ids[i]] = merged
-                            t.trips[ids[j]] = ()
-                            t.assign[u] = [k for k in t.assign[u] if k != ids[j]]
-                            c = self._try(t, best, deadline)
-                            if c is not None:
-                                return t, c
-        except TimeoutError:
-            return None
-        return None
+        for u in order:
+            ids = s.assign[u]
+            for i in range(len(ids)):
+                for j in range(i + 1, len(ids)):
+                    a, b = s.trips[ids[i]], s.trips[ids[j]]
+                    for joined in (a + b, a + b[::-1]):
+                        merged = tuple(self.t.orient(list(joined)))
+                        if not self.can(u, merged):
+                            continue
+                        t = s.copy()
+                        t.trips[ids[i]] = merged
+                        t.trips[ids[j]] = ()
+                        t.assign[u] = [k for k in t.assign[u] if k != ids[j]]
+                        yield t
 
-    def _starts(self, s, best, order, deadline):
-        try:
-            for u in order:
-                if not self.has_start[u]:
-                    continue
-                current = s.first[u]
-                for v in order:
-                    for pos, k in enumerate(s.assign[v]):
-                        for trip in (s.trips[k], s.trips[k][::-1]):
-                            if not self.can(u, trip, True):
-                                continue
-                            t = s.copy()
-                            t.assign[v].pop(pos)
-                            if current is not None:
-                                t.trips[current] = tuple(self.t.orient(list(t.trips[current])))
-                                t.assign[u].append(current)
-                            t.trips[k] = trip
-                            t.first[u] = k
-                            c = self._try(t, best, deadline)
-                            if c is not None:
-                                return t, c
-                if current is not None:
-                    t = s.copy()
-                    t.trips[current] = tuple(self.t.orient(list(t.trips[current])))
-                    t.first[u] = None
-                    t.assign[u].append(current)
-                    c = self._try(t, best, deadline)
-                    if c is not None:
-                        return t, c
-        except TimeoutError:
-            return None
-        return None
+    def _starts(self, s, order):
+        for u in order:
+            if not self.has_start[u]:
+                continue
+            current = s.first[u]
+            for v in order:
+                for pos, k in enumerate(s.assign[v]):
+                    for trip in (s.trips[k], s.trips[k][::-1]):
+                        if not self.can(u, trip, True):
+                            continue
+                        t = s.copy()
+                        t.assign[v].pop(pos)
+                        if current is not None:
+                            t.trips[current] = tuple(self.t.orient(list(t.trips[current])))
+                            t.assign[u].append(current)
+                        t.trips[k] = trip
+                        t.first[u] = k
+                        yield t
+            if current is not None:
+                t = s.copy()
+                t.trips[current] = tuple(self.t.orient(list(t.trips[current])))
+                t.first[u] = None
+                t.assign[u].append(current)
+                yield t

@@ -398,30 +398,24 @@ class SiteSearch(LocalSearch):
     def neighbourhoods(self) -> tuple:
         return (*super().neighbourhoods(), self._landings)
 
-    def _landings(self, s, best, order, deadline):
+    def _landings(self, s, order):
         """Force one trip of the critical UAV to land at another site (or free a forced one): the
         programme lands each trip where its own UAV is quickest, pad waits at that site aside."""
-        try:
-            a = order[0]
-            _, flights = self.plan_uav(s, a)
-            for _, trip, land in flights or []:
-                if not trip:
-                    continue
-                key = canon(trip)
-                choices = [None] if key in s.land else []
-                choices += [k for k in range(self.t.n_sites) if k != land]
-                for k in choices:
-                    t = s.copy()
-                    if k is None:
-                        del t.land[key]
-                    else:
-                        t.land[key] = k
-                    c = self._try(t, best, deadline)
-                    if c is not None:
-                        return t, c
-        except TimeoutError:
-            return None
-        return None
+        a = order[0]
+        _, flights = self.plan_uav(s, a)
+        for _, trip, land in flights or []:
+            if not trip:
+                continue
+            key = canon(trip)
+            choices = [None] if key in s.land else []
+            choices += [k for k in range(self.t.n_sites) if k != land]
+            for k in choices:
+                t = s.copy()
+                if k is None:
+                    del t.land[key]
+                else:
+                    t.land[key] = k
+                yield t
 
     def flights(self, s: State, u: int):
         """UAV u's flights with their time away, counted recharge and landing site (None: infeasible)."""
