@@ -25,7 +25,7 @@ from service.api.convert import (
     unusable_field,
 )
 from service.api.errors import ApiError, from_instance_error, unusable_parameters
-from service.api.planning import PlannerState, request_budget
+from service.api.planning import PlannerState, request_budget, requested_budget_ms
 from service.api.schemas import LatLonChargingSite, LatLonPoint, LatLonStart, RouteRequest
 from service.api.settings import Settings
 from service.core.charging import ChargerParams
@@ -46,10 +46,9 @@ from service.core.start import StartState
 from service.formats.fleet import fleet_geojson
 from service.planning import GeoFrame
 from service.planning.fleet import FleetPlan, plan_fleet
-from service.timing import Budget
+from service.timing import TIMING, Budget
 
 log = logging.getLogger("uav_route.fleet")
-FLEET_RESERVE_MS = (5.0, 0.03)  # kept from the planner beyond a route's response reserve: a + b n
 
 
 def request_to_fleet(request: RouteRequest, max_points: int) -> tuple[FleetInstance, GeoFrame]:
@@ -224,16 +223,8 @@ def _request_fleet(request: RouteRequest, settings: Settings) -> tuple[FleetInst
 
 def _fleet_budget(request: RouteRequest, settings: Settings, started: float, fleet: FleetInstance) -> Budget:
     """The planner's budget: the request's (within the server's limit) less the fleet's reserve."""
-    budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
-    if budget_ms > settings.max_budget_ms:
-        raise ApiError(
-            422,
-            f"latency_budget_ms: {budget_ms:g} ms is above this server's limit of {settings.max_budget_ms:g} ms",
-            "budget_limit",
-            "latency_budget_ms",
-        )
-    # the fleet's re-check and body cost more than one route's (measured: 10-15 ms at n = 200, 4 UAVs)
-    reserve_ms = FLEET_RESERVE_MS[0] + FLEET_RESERVE_MS[1] * fleet.n_points
+    budget_ms = requested_budget_ms(request.latency_budget_ms, settings)
+    reserve_ms = TIMING.fleet_response_reserve.ms(fleet.n_points)  # beyond a route's response reserve
     return request_budget(budget_ms, started, fleet.n_points).less_ms(reserve_ms)
 
 

@@ -12,6 +12,7 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
+from service.api.errors import ApiError
 from service.api.settings import Settings
 from service.planning import ClassicalPlanner, ModelInfo, Planner
 from service.timing import TIMING, Budget
@@ -73,6 +74,20 @@ def load_planner(settings: Settings) -> PlannerState:
     return PlannerState(
         classical, classical, ready=False, kind="classical", reason=reason, model=classical.model
     )
+
+
+def requested_budget_ms(latency_budget_ms: float | None, settings: Settings) -> float:
+    """A request's `latency_budget_ms` (the server's default when absent); a 422 naming it when
+    it is above the server's limit."""
+    budget_ms = settings.default_budget_ms if latency_budget_ms is None else latency_budget_ms
+    if budget_ms > settings.max_budget_ms:
+        raise ApiError(
+            422,
+            f"latency_budget_ms: {budget_ms:g} ms is above this server's limit of {settings.max_budget_ms:g} ms",
+            "budget_limit",
+            "latency_budget_ms",
+        )
+    return budget_ms
 
 
 def request_budget(budget_ms: float, started: float, n_points: int) -> Budget:

@@ -25,7 +25,7 @@ from service.api.exports import FORMAT_MEDIA_TYPES, check_export_fields, render_
 from service.api.fleet import route_fleet
 from service.api.intake import check_content_type, read_body
 from service.api.metrics import Metrics, strategy_label
-from service.api.planning import PlannerState, request_budget
+from service.api.planning import PlannerState, request_budget, requested_budget_ms
 from service.api.schemas import ErrorBody, Readiness, RouteRequest
 from service.api.settings import Settings
 from service.cancellation import CancelToken, cancel_scope
@@ -173,7 +173,7 @@ def _route(
         return RouteOutcome(content, media_type, strategy_label(strategy))
     parsed = _parsed(request, settings)
     check_export_fields(fmt, request, parsed)
-    budget_ms = _budget_ms(request, settings)
+    budget_ms = requested_budget_ms(request.latency_budget_ms, settings)
     budget = request_budget(budget_ms, started, parsed.instance.n_points)
     try:
         checked = plan_checked(state.planner, state.fallback, parsed.instance, parsed.options, budget)

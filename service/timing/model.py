@@ -56,6 +56,7 @@ class TimingModel:
     first_trip_attach: LinearMs
     incumbent_repair: LinearMs
     wide_search_min: LinearMs
+    fleet_response_reserve: LinearMs
     prediction_safety: float
     search_rollout_steps_factor: float
     calibration_rollout_steps_factor: float
@@ -112,6 +113,9 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
         ),
         incumbent_repair=LinearMs(c["incumbent_repair"]["fixed_ms"], c["incumbent_repair"]["per_point_ms"]),
         wide_search_min=LinearMs(c["wide_search_min"]["fixed_ms"], c["wide_search_min"]["per_point_ms"]),
+        fleet_response_reserve=LinearMs(
+            c["fleet_response_reserve"]["fixed_ms"], c["fleet_response_reserve"]["per_point_ms"]
+        ),
         prediction_safety=value("prediction_safety"),
         search_rollout_steps_factor=value("search_rollout_steps_factor"),
         calibration_rollout_steps_factor=value("calibration_rollout_steps_factor"),
