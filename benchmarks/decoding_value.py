@@ -36,7 +36,7 @@ from service.core.evaluate import evaluate_route
 from service.core.features import normalised_trip_range
 from service.planning.auto import choice_fits
 from service.planning.value_table import CHOICES, CLASSICAL
-from service.timing import Budget
+from service.timing import TIMING, Budget
 
 INDEX_OFFSET = 5000
 SIZES = (20, 50, 100, 200, 500)
@@ -91,7 +91,9 @@ def measure(planner, sizes, budgets_ms, per_band: int, log=print) -> list[dict]:
                             choice=choice, budget=label, wall_ms="", mission_s="", strategy="",
                             decode_ms="", decode_mission_s="",
                         )  # fmt: skip
-                        available_ms = budget_ms  # the plan reserve is taken inside plan_choice
+                        # what auto has to plan in: the budget less the planner's reserve
+                        reserve_ms = TIMING.plan_reserve_ms(n, budget_ms)
+                        available_ms = Budget.start(budget_ms).less_ms(reserve_ms).left_ms()
                         if refine and not choice_fits(planner, batch, choice, available_ms, refine):
                             rows.append(row)
                             continue

@@ -27,29 +27,25 @@ from service.inference.decoding import BeamSearch, Greedy, Multistart, Sampling
 CLASSICAL = "classical"
 
 
-def _strategies(seed: int) -> dict[str, Any]:
-    return {
-        "greedy": Greedy(),
-        "multistart": Multistart(augment=False),
-        "multistart-x8": Multistart(augment=True),
-        "sampling-64": Sampling(samples=64, seed=seed),
-        "sampling-256": Sampling(samples=256, seed=seed),
-        "beam-4": BeamSearch(beam_width=4),
-        "beam-16": BeamSearch(beam_width=16),
-    }
-
-
-CHOICES: tuple[str, ...] = (CLASSICAL, *_strategies(0))
+_STRATEGIES: dict[str, Any] = {  # the policy decoding of each choice, given the seed
+    "greedy": lambda seed: Greedy(),
+    "multistart": lambda seed: Multistart(augment=False),
+    "multistart-x8": lambda seed: Multistart(augment=True),
+    "sampling-64": lambda seed: Sampling(samples=64, seed=seed),
+    "sampling-256": lambda seed: Sampling(samples=256, seed=seed),
+    "beam-4": lambda seed: BeamSearch(beam_width=4),
+    "beam-16": lambda seed: BeamSearch(beam_width=16),
+}
+CHOICES: tuple[str, ...] = (CLASSICAL, *_STRATEGIES)
 
 
 def choice_strategy(choice: str, seed: int = 0):
     """The policy decoding of `choice` (None for `classical`); ValueError for an unknown name."""
     if choice == CLASSICAL:
         return None
-    strategies = _strategies(seed)
-    if choice not in strategies:
+    if choice not in _STRATEGIES:
         raise ValueError(f"unknown decoding choice {choice!r}; choose from {', '.join(CHOICES)}")
-    return strategies[choice]
+    return _STRATEGIES[choice](seed)
 
 
 @dataclass(frozen=True)
