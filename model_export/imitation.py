@@ -43,7 +43,7 @@ def local_search_trips(batch: InstanceBatch, routes: np.ndarray) -> list[list[li
     ]
 
 
-TEACHERS = ("local_search", "labels")
+TEACHERS = ("local_search", "labels", "dagger")
 
 
 class LabelPool:
@@ -128,15 +128,39 @@ class TripTeacher:
         self.remaining = [[list(t) for t in inst] for inst in trips]
         self.queue: list[list[int]] = [[] for _ in trips]
         self.in_trip = [False] * len(trips)
+        self.forced: list[list[int]] = [[] for _ in trips]  # decisions followed first, unscored
         self.active = torch.ones(len(trips), dtype=torch.bool, device=device)
         self.decisions = torch.zeros(len(trips), device=device)
         self.started = torch.zeros(len(trips), dtype=torch.bool, device=device)  # past the first move
 
+    @classmethod
+    def after_prefix(cls, labels, n_nodes: int, device=None) -> TripTeacher:
+        """A teacher that first forces each label's prefix (the policy's own decisions, no loss),
+        then follows its continuation of the current trip and its other trips
+        (`model_export.dagger.DaggerLabel`); a None label is abandoned from the start."""
+        teacher = cls([label.trips if label else [] for label in labels], n_nodes, device)
+        for b, label in enumerate(labels):
+            if label is None:
+                teacher.active[b] = False
+                continue
+            teacher.forced[b] = list(label.prefix)
+            teacher.queue[b] = list(label.continuation)
+            teacher.in_trip[b] = bool(label.prefix) and label.prefix[-1] != 0
+        return teacher
+
+    def forcing(self) -> torch.Tensor:
+        """(B,) bool: which instances are still in their forced prefix."""
+        return torch.tensor([bool(f) for f in self.forced], dtype=torch.bool, device=self.device)
+
     def allowed(self) -> torch.Tensor:
-        """(B, 1, N+1) bool: the teacher's next node, or every end of a remaining trip."""
+        """(B, 1, N+1) bool: the forced or the teacher's next node, or every end of a remaining
+        trip."""
         rows, nodes = [], []
         for b, queue in enumerate(self.queue):
-            if self.in_trip[b]:
+            if self.forced[b]:
+                rows.append(b)
+                nodes.append(self.forced[b][0])
+            elif self.in_trip[b]:
                 rows.append(b)
                 nodes.append(queue[0] if queue else 0)
             else:
@@ -152,7 +176,9 @@ class TripTeacher:
         for b, (node, active) in enumerate(zip(selected[:, 0].tolist(), self.active.tolist())):
             if not active:
                 continue
-            if not self.in_trip[b]:
+            if self.forced[b]:
+                self.forced[b].pop(0)
+            elif not self.in_trip[b]:
                 if node == 0:
                     continue
                 trip = next(t for t in self.remaining[b] if node in (t[0], t[-1]))
@@ -171,15 +197,15 @@ def teacher_step(
     """One teacher-forced decision: (selected (B, 1), log-prob of the allowed set (B, 1)).
 
     The rollout follows the allowed node the policy likes best; where the teacher is
-    abandoned it follows the policy's greedy choice. Those steps and the first move carry
-    no loss."""
+    abandoned it follows the policy's greedy choice. Those steps, the first move and a
+    forced prefix carry no loss."""
     allowed = teacher.allowed() & mask
     teacher.active &= allowed[:, 0].any(dim=-1) | finished[:, 0]
     following = teacher.active[:, None] & ~finished
     choice = torch.where(following.unsqueeze(-1), allowed, mask)
     selected = logp.detach().masked_fill(~choice, float("-inf")).argmax(dim=-1)
     set_logp = torch.logsumexp(logp.masked_fill(~choice, float("-inf")), dim=-1)  # never all -inf
-    scored = following & teacher.started[:, None]
+    scored = following & teacher.started[:, None] & ~teacher.forcing()[:, None]
     teacher.decisions += scored[:, 0].float()
     teacher.advance(selected)
     teacher.started[:] = True

@@ -6,8 +6,10 @@ the baseline; "imitation", the cross-entropy of teacher-forced rollouts towards 
 policy's own greedy route after the service's local search (model_export/imitation.py);
 or "both", the REINFORCE loss and `imitation_coef` times the imitation loss. The
 imitation term's `teacher` is `local_search` (fresh random instances, the policy's greedy
-route improved by local search) or `labels` (instances and PyVRP routes of the label set
-in `label_dir`, under `label_symmetries` of the 8 symmetries; `imitation.LabelPool`).
+route improved by local search), `labels` (instances and PyVRP routes of the label set
+in `label_dir`, under `label_symmetries` of the 8 symmetries; `imitation.LabelPool`) or
+`dagger` (the policy's own greedy states relabelled by PyVRP from a start state, in
+`dagger_workers` processes; model_export/dagger.py).
 
 Two baselines for the REINFORCE loss:
 - `pomo` (default): one rollout per forced first point (POMO), the shared mean of an
@@ -41,6 +43,7 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
+from model_export.dagger import DaggerLabeller
 from model_export.data import InstanceBatch, sample_instances, service_instances, validation_set
 from model_export.imitation import TEACHERS, LabelPool, TripTeacher, local_search_trips
 from model_export.losses import FIRST_STEP_TARGETS, OBJECTIVES, PhaseLosses, pomo_advantage
@@ -130,7 +133,10 @@ class TrainConfig:
     objective: str = "rl"  # "imitation" of local-search teachers, or "both" (model_export/losses.py)
     imitation_batch: int = 64  # instances per optimiser step of the imitation term
     imitation_coef: float = 1.0  # weight of the imitation term when the objective is "both"
-    teacher: str = "local_search"  # of the imitation term, or "labels" (the module docstring)
+    teacher: str = "local_search"  # of the imitation term, "labels" or "dagger" (module docstring)
+    dagger_workers: int = 1  # processes relabelling the policy's states with PyVRP ("dagger")
+    dagger_per_point_ms: float = 3.0  # PyVRP's time per free point of a residual problem
+    dagger_floor_ms: float = 20.0  # and at least this
     label_dir: str = "data/labels/v1"  # the label set of the "labels" teacher (uav-route label)
     label_symmetries: int = 8  # of the 8 dihedral symmetries, how many label batches draw from
     lr: float = 1e-4
@@ -269,6 +275,7 @@ class Trainer:
         self._phase_losses: list[tuple[Phase, PhaseLosses]] = []
         self.val_batches, self.val_cw = reference_set(cfg.val_seed, cfg.val_per_cell, cfg.val_sizes)
         self.labels: LabelPool | None = None  # loaded on the first step of a `labels` teacher
+        self.dagger: DaggerLabeller | None = None  # started on the first step of a `dagger` teacher
         self.baseline_policy: AttentionPolicy | None = None
         self.baseline_greedy_gap = float("inf")  # the frozen copy's greedy gap (%) to Clarke-Wright
         self.run_dir = Path(cfg.run_dir)
@@ -415,6 +422,8 @@ class Trainer:
         `label_imitation_loss` instead."""
         if teacher == "labels":
             return self.label_imitation_loss()
+        if teacher == "dagger":
+            return self.dagger_imitation_loss(n)
         batch = sample_instances(self.rng, self.cfg.imitation_batch, n)
         coords, r = _tensor(batch, self.device)
         with torch.no_grad():
@@ -440,6 +449,28 @@ class Trainer:
         length, set_logp, _, _ = self.model(coords, r, 1, teacher=teacher)
         loss = -set_logp.sum() / teacher.decisions.sum().clamp_min(1.0)
         return loss, len(trips), length.mean().item()
+
+    def dagger_imitation_loss(self, n: int) -> tuple[torch.Tensor, int, float]:
+        """Mean cross-entropy per decision after the forced prefix of DAgger labels
+        (model_export/dagger.py): `imitation_batch` fresh instances of size n are greedily
+        rolled out and handed to the labeller, and the step trains on the oldest batch
+        relabelled, keeping one batch in flight; the batch size and its mean greedy length."""
+        if self.dagger is None:
+            self.dagger = DaggerLabeller(
+                self.cfg.dagger_workers, self.cfg.dagger_per_point_ms, self.cfg.dagger_floor_ms, self.cfg.seed
+            )
+        while len(self.dagger.in_flight) < 2:
+            batch = sample_instances(self.rng, self.cfg.imitation_batch, n)
+            coords, r = _tensor(batch, self.device)
+            with torch.no_grad():
+                greedy_length, _, _, actions = self.rollout(coords, r, 1, greedy=True, return_actions=True)
+            self.dagger.submit(batch, actions[:, 0].cpu().numpy(), self.rng, greedy_length.mean().item())
+        batch, labels, greedy_mean = self.dagger.take()
+        coords, r = _tensor(batch, self.device)
+        teacher = TripTeacher.after_prefix(labels, coords.shape[1], self.device)
+        _, set_logp, _, _ = self.model(coords, r, 1, teacher=teacher)
+        loss = -set_logp.sum() / teacher.decisions.sum().clamp_min(1.0)
+        return loss, len(labels), greedy_mean
 
     def validate(self) -> dict:
         """The policy's validation figures (`validation_gaps`) on the run's fixed set."""
@@ -473,6 +504,8 @@ class Trainer:
                 window = []
         if bar:
             bar.close()
+        if self.dagger is not None:
+            self.dagger.close()
         if self.distributed:
             dist.destroy_process_group()
 
@@ -613,7 +646,9 @@ def main(argv: list[str] | None = None) -> int:
         "--objective", choices=CHOICES["objective"], help="rl, imitation of local search, or both"
     )
     parser.add_argument("--imitation-batch", type=int, help="instances per step of the imitation term")
-    parser.add_argument("--teacher", choices=TEACHERS, help="of the imitation term: local search or labels")
+    parser.add_argument(
+        "--teacher", choices=TEACHERS, help="of the imitation term: local search, labels or dagger"
+    )
     parser.add_argument("--label-dir", help="label set of the labels teacher (uav-route label)")
     parser.add_argument("--threads", type=int)
     parser.add_argument("--keep-epochs", action="store_true", help="keep a checkpoint of every epoch")
