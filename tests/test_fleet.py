@@ -190,3 +190,36 @@ def test_learned_trips_make_feasible_fleets_within_the_budget(learned, seed):
     ev = evaluate_fleet(fleet, plan.routes)
     assert ev.cost == pytest.approx(plan.cost, rel=1e-9)
     assert plan.compute_ms < 200 + 100
+
+
+def test_the_search_flies_a_crossed_trip_in_the_shorter_order():
+    from service.planning.fleet_schedule import State
+    from service.planning.fleet_search import LocalSearch
+
+    fleet = FleetInstance.build((0, 0), [(1000, 0), (1000, 1000), (0, 1000)], [FleetUav("a", EXAMPLE_UAV)])
+    search = LocalSearch(fleet)
+    crossed = State([(1, 3, 2)], [[0]], [None])  # 1000 + 1414 + 1000 + 1414 m
+    assert search.t.path_m(search.t.xy[0], crossed.trips[0])[0] == pytest.approx(2000 + 2000 * 2**0.5)
+    found = search.search(crossed, float("inf"))
+    assert found.trips[0] in ((1, 2, 3), (3, 2, 1))
+    assert search.t.path_m(search.t.xy[0], found.trips[0])[0] == pytest.approx(4000.0)
+
+
+def test_more_uavs_than_full_range_trips_fly_one_cluster_each():
+    """Eight clusters on a 1.5 km circle that one 21 km trip covers, and eight UAVs: the shortest
+    makespan flies one cluster per UAV, each UAV's only trip (no recharge counted after it). Trips
+    capped at 0.5 or 0.7 of the range still cover several clusters (makespan 422 s against 327 s)."""
+    angles = np.arange(8) * np.pi / 4
+    centres = 1500.0 * np.c_[np.cos(angles), np.sin(angles)]
+    points = [tuple(c + d) for c in centres for d in ((0, 0), (60, 60), (60, -60))]
+    uavs = [FleetUav(f"u{i}", EXAMPLE_UAV) for i in range(8)]
+    fleet = FleetInstance.build((0, 0), points, uavs, charger=EXAMPLE_CHARGER)
+    alone = [[0, 3 * c + 1, 3 * c + 2, 3 * c + 3, 0] for c in range(8)]
+    one_each = evaluate_fleet(fleet, alone).makespan_s
+    single = fleet.uav_instance(0, range(1, 25))
+    fewest = ClassicalPlanner(reason=None).plan(single, PlanOptions(refine=False), Budget.unlimited())
+    assert fewest.route.count(0) - 1 < 8  # the single-UAV plan needs fewer trips than UAVs
+    plan = plan_fleet(fleet, ClassicalPlanner(reason=None), PlanOptions(), Budget.start(500))
+    ev = evaluate_fleet(fleet, plan.routes)
+    assert ev.makespan_s <= one_each * (1 + 1e-9)  # (a cluster flown either way: the planner's is no worse)
+    assert [len(u.evaluation.trips) for u in ev.uavs] == [1] * 8

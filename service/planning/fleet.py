@@ -46,6 +46,7 @@ from service.timing import TIMING, Budget
 __all__ = ["FleetPlan", "capped_fleet", "plan_fleet", "plan_trips", "round_robin_plan"]
 
 CAP_FACTORS = (0.5, 0.7)  # trip ranges of the extra Clarke-Wright trip sets (fleets of 2 and more)
+EVEN_CAPS, EVEN_CAP_STEP = 4, 1.5  # extra trip ranges below CAP_FACTORS: even_cap_factor x 1.5^k
 CAP_MIN_LEFT_S = 0.02  # the budget left over two expected runs to try one (the search's share)
 CAP_SAFETY = 4.0  # the timing model's Clarke-Wright estimate times this (measured 3-4x under load)
 TRIP_SHARE = (0.8, 0.6)  # of the budget for the planner's trips (2 UAVs, more); the rest schedules, searches
@@ -78,16 +79,32 @@ def _stage(name: str, t0: float, cost) -> Stage:
     return Stage(name, (time.perf_counter() - t0) * 1000.0, float(cost[0]))
 
 
-def _capped_candidates(fleet: FleetInstance, scheduler: Scheduler, budget: Budget) -> list[tuple[str, State]]:
-    """LPT schedules of Clarke-Wright trips planned with shorter ranges (`CAP_FACTORS`), while the
-    budget leaves time for the search (each costs about one Clarke-Wright run)."""
+def even_cap_factor(fleet: FleetInstance, scheduler: Scheduler, trips) -> float:
+    """The trip range, as a fraction of the shortest-range UAV's, at which the trips' summed length
+    would be shared evenly by the fleet's UAVs, one trip each: for fleets with more UAVs than
+    full-range trips."""
+    summed_m = sum(scheduler.t.path_m(scheduler.t.xy[0], trip)[0] for trip in trips)
+    shortest_m = min(fleet.energy(i).max_trip_distance_m for i in range(fleet.n_uavs))
+    return summed_m / (fleet.n_uavs * shortest_m)
+
+
+def _capped_candidates(
+    fleet: FleetInstance, scheduler: Scheduler, budget: Budget, trips
+) -> list[tuple[str, State]]:
+    """LPT schedules of Clarke-Wright trips planned with shorter ranges (`CAP_FACTORS`, and first
+    `even_cap_factor` of the planner's `trips` times `EVEN_CAP_STEP`^k, k < `EVEN_CAPS`, where below
+    them: capped trips return to the base more often, so the even share itself is often too short),
+    while the budget leaves time for the search (each costs about one Clarke-Wright run)."""
     if fleet.n_uavs < 2:
         return []
     out = []
     classical, options = ClassicalPlanner(reason=None), PlanOptions(refine=False)
     c0, c1 = TIMING.cost_model_defaults.clarke_wright_ms
     expected_s = CAP_SAFETY * (c0 + c1 * fleet.n_points) / 1000.0  # a busy machine's Clarke-Wright
-    variants = [(f"lpt-cap{factor:g}", capped_fleet(fleet, factor)) for factor in CAP_FACTORS]
+    even = even_cap_factor(fleet, scheduler, trips)
+    factors = [even * EVEN_CAP_STEP**k for k in range(EVEN_CAPS)]
+    factors = [round(f, 3) for f in factors if f < min(CAP_FACTORS)] + list(CAP_FACTORS)
+    variants = [(f"lpt-cap{factor:g}", capped_fleet(fleet, factor)) for factor in factors]
     strongest = max(range(fleet.n_uavs), key=lambda i: fleet.energy(i).max_trip_distance_m)
     if len({type_key(u.uav) for u in fleet.uavs}) > 1:  # mixed fleet: also the longest range's trips
         alike = tuple(dataclasses.replace(u, uav=fleet.uavs[strongest].uav) for u in fleet.uavs)
@@ -137,7 +154,7 @@ def plan_fleet(
     trips_ms = (time.perf_counter() - t0) * 1000.0
     t0 = time.perf_counter()
     candidates = [("lpt", scheduler.lpt(oriented)), ("round-robin", scheduler.round_robin(oriented))]
-    candidates += _capped_candidates(fleet, scheduler, budget)
+    candidates += _capped_candidates(fleet, scheduler, budget, oriented)
     scored = [(scheduler.cost(s)[0], name, s) for name, s in candidates]
     cost, name, state = min(scored, key=lambda x: x[0])
     stages = [Stage("trips", trips_ms, float(cost[0])), _stage(name, t0, cost)]

@@ -1,14 +1,16 @@
 """The local search between a fleet's UAVs (PROBLEM.md section 7).
 
 Move a trip to another UAV, swap two trips, split a trip in two for an idle UAV, move one point
-between trips, merge two trips of one UAV into one (saving the recharge between them), and fly a
-trip straight from a UAV's start; first improvement, critical UAV (the
+between trips, merge two trips of one UAV into one (saving the recharge between them), fly a
+trip straight from a UAV's start, and shorten one trip by the single-UAV local search (2-opt,
+relocations and swaps inside it); first improvement, critical UAV (the
 one finishing last) first; then kicks (random trip moves) and search again, keeping the best
 (iterated local search).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -37,7 +39,15 @@ class LocalSearch(Scheduler):
     def neighbourhoods(self) -> tuple:
         """The moves tried in turn, each `move(s, order)` yielding candidate states in the order
         they are tried."""
-        return (self._moves, self._swaps, self._splits, self._points, self._merges, self._starts)
+        return (
+            self._moves,
+            self._swaps,
+            self._splits,
+            self._points,
+            self._merges,
+            self._starts,
+            self._reorders,
+        )
 
     def iterated_search(self, s: State, deadline: float, rng: np.random.Generator) -> State:
         """`search`, then kicks (one or two trips, mostly the critical UAV's, to random UAVs that can
@@ -161,6 +171,30 @@ class LocalSearch(Scheduler):
                         t.trips[ids[j]] = ()
                         t.assign[u] = [k for k in t.assign[u] if k != ids[j]]
                         yield t
+
+    def _reorders(self, s, order):
+        """One base trip flown in a shorter order (`service.solvers.local_search` on that UAV's
+        instance of the trip), critical UAV first; trips found locally optimal are remembered."""
+        from service.solvers.local_search import local_search
+
+        optimal = self.__dict__.setdefault("_optimal_trips", set())
+        for u in order:
+            for k in s.assign[u]:
+                trip = s.trips[k]
+                if len(trip) < 3 or (u, trip) in optimal:
+                    continue
+                instance = self.fleet.uav_instance(u, trip)
+                if instance.start is not None:
+                    instance = dataclasses.replace(instance, start=None)
+                found = local_search(instance, [list(range(1, len(trip) + 1))])
+                shorter = tuple(self.t.orient([trip[i - 1] for t in found for i in t]))
+                optimal.add((u, trip))
+                if len(found) != 1 or shorter == trip or not self.can(u, shorter):
+                    continue
+                optimal.add((u, shorter))
+                t = s.copy()
+                t.trips[k] = shorter
+                yield t
 
     def _starts(self, s, order):
         for u in order:
