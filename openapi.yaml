@@ -31,6 +31,18 @@ paths:
           default: json
           title: Format
         description: json (default), geojson, plan (QGroundControl) or wpl (QGC waypoint list)
+      - name: uav_id
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+          - type: 'null'
+          description: 'a fleet request''s plan or wpl export: the id of the UAV whose mission it is (needed
+            with more than one UAV)'
+          title: Uav Id
+        description: 'a fleet request''s plan or wpl export: the id of the UAV whose mission it is (needed
+          with more than one UAV)'
       responses:
         '200':
           description: A feasible route; `format` picks the representation

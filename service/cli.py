@@ -53,7 +53,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             from service.api.solve import solve_classical
 
             body = solve_classical(payload, args.solver, args.time_limit_ms)
-        content = render_output(args.format, payload, body)
+        content = render_output(args.format, payload, body, args.uav_id)
     except (OSError, json.JSONDecodeError, ValidationError, InstanceError, ValueError) as err:
         print(_format_error(err).replace("\n", " "), file=sys.stderr)
         return 2
@@ -75,8 +75,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
-def render_output(fmt: str, payload: dict[str, Any], body: dict[str, Any]) -> str:
-    """The response body as text in `fmt` (service.formats: json, geojson, plan, wpl)."""
+def render_output(fmt: str, payload: dict[str, Any], body: dict[str, Any], uav_id: str | None = None) -> str:
+    """The response body as text in `fmt` (service.formats: json, geojson, plan, wpl); of a fleet,
+    plan and wpl are UAV `uav_id`'s mission."""
     if fmt == "json":
         return json.dumps(body)
     from service.api.convert import request_to_instance
@@ -84,10 +85,10 @@ def render_output(fmt: str, payload: dict[str, Any], body: dict[str, Any]) -> st
     from service.formats import render
 
     request = RouteRequest.model_validate(payload)
-    if request.uavs is not None:  # a fleet: geojson only (PROBLEM.md section 7)
+    if request.uavs is not None:  # a fleet (PROBLEM.md section 7)
         from service.api.fleet import fleet_export
 
-        content = fleet_export(fmt, request, body)
+        content = fleet_export(fmt, request, body, uav_id)
         return content if isinstance(content, str) else json.dumps(content, indent=2)
     parsed = request_to_instance(request)
     content, _ = render(fmt, body, parsed.instance, parsed.frame)
@@ -178,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
         default="json",
         choices=["json", "geojson", "plan", "wpl"],
         help="output: the JSON response (default), GeoJSON, QGroundControl .plan or QGC WPL 110 waypoints",
+    )
+    p_solve.add_argument(
+        "--uav-id", default=None, help="a fleet request's plan or wpl: the UAV whose mission it is"
     )
     p_solve.set_defaults(func=cmd_solve)
     p_serve = sub.add_parser("serve", help="run the HTTP service (settings: UAV_ROUTE_* variables)")

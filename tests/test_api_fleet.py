@@ -142,11 +142,37 @@ def test_fleet_geojson_one_line_per_trip(client):
     assert collection["fleet"]["makespan_s"] > 0
 
 
-def test_fleet_geojson_needs_origin_and_plan_is_refused(client):
+def test_fleet_geojson_needs_origin(client):
     r = client.post("/route?format=geojson", json=request())
     assert r.status_code == 422 and r.json()["field"] == "origin"
-    r = client.post("/route?format=plan", json=request(origin={"lat": 48.137, "lon": 11.575}))
-    assert r.status_code == 422 and r.json()["field"] == "format"
+    r = client.post("/route?format=plan&uav_id=a", json=request())
+    assert r.status_code == 422 and r.json()["field"] == "origin"
+
+
+def test_fleet_plan_is_one_uavs_mission_named_by_uav_id(client):
+    located = request(origin={"lat": 48.137, "lon": 11.575})
+    r = client.post("/route?format=plan", json=located)
+    assert r.status_code == 422 and r.json()["field"] == "uav_id" and "one of a, b" in r.json()["error"]
+    r = client.post("/route?format=wpl&uav_id=c", json=located)
+    assert r.status_code == 422 and r.json()["field"] == "uav_id" and "'c'" in r.json()["error"]
+    r = client.post("/route?uav_id=a", json=located)  # json: the whole fleet
+    assert r.status_code == 422 and r.json()["field"] == "uav_id"
+    single = {k: v for k, v in located.items() if k not in ("uavs", "pads")}
+    r = client.post("/route?format=plan&uav_id=a", json=single)
+    assert r.status_code == 422 and r.json()["field"] == "uav_id"
+    r = client.post("/route?format=plan&uav_id=b", json=located)
+    assert r.status_code == 200, r.text
+    plan = r.json()
+    assert plan["fileType"] == "Plan" and plan["mission"]["plannedHomePosition"][:2] == [48.137, 11.575]
+    first = plan["mission"]["items"][0]
+    assert first["command"] == 16  # b starts in the air at (500, 0): a waypoint, no take-off
+    assert first["params"][4] == pytest.approx(48.137, abs=1e-6)
+    assert first["params"][5] == pytest.approx(11.575 + 500.0 / (111320.0 * np.cos(np.radians(48.137))), rel=1e-4)
+    r = client.post("/route?format=wpl&uav_id=a", json=located)
+    assert r.status_code == 200 and r.text.startswith("QGC WPL 110\n")
+    solo = request(uavs=[{"id": "solo", **POWERS}], origin={"lat": 48.137, "lon": 11.575})
+    r = client.post("/route?format=wpl", json=solo)  # a fleet of one needs no uav_id
+    assert r.status_code == 200, r.text
 
 
 def test_fleet_lat_lon_request_with_include_geojson(client):
@@ -181,3 +207,9 @@ def test_uav_route_solve_answers_a_fleet(tmp_path):
     assert done.returncode == 0, done.stderr
     body = json.loads(done.stdout)
     assert [e["uav"] for e in body["fleet"]] == ["a", "b"] and body["makespan_s"] > 0
+    path.write_text(json.dumps(request(origin={"lat": 48.137, "lon": 11.575})))
+    command = [sys.executable, "-m", "service.cli", "solve", str(path), "--solver", "cw", "--format", "wpl"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "uav_id" in done.stderr
+    done = subprocess.run([*command, "--uav-id", "b"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.startswith("QGC WPL 110"), done.stderr

@@ -223,3 +223,42 @@ def test_more_uavs_than_full_range_trips_fly_one_cluster_each():
     ev = evaluate_fleet(fleet, plan.routes)
     assert ev.makespan_s <= one_each * (1 + 1e-9)  # (a cluster flown either way: the planner's is no worse)
     assert [len(u.evaluation.trips) for u in ev.uavs] == [1] * 8
+
+
+def test_a_uav_waiting_for_the_pad_lands_waits_and_takes_off_in_its_mission():
+    """Section 7's worked example as QGroundControl missions: b returns with a at 800 s, lands and
+    waits 320 s for a's charge, takes off to the hover height and charges 320 s; a charges at once."""
+    from service.api.fleet import fleet_body, uav_mission
+    from service.api.schemas import RouteRequest
+    from service.planning.fleet import FleetPlan
+    from service.planning.frame import GeoFrame
+
+    fleet = example_fleet()
+    evaluation = evaluate_fleet(fleet, EXAMPLE_ROUTES)
+    plan = FleetPlan(EXAMPLE_ROUTES, (evaluation.makespan_s,), "given", 0.0, 0.0, [], None)
+    frame = GeoFrame([None] * 8, origin_deg=(48.137, 11.575))
+    body = fleet_body(fleet, frame, evaluation, plan)
+    request = RouteRequest.model_validate(
+        {
+            "base": {"x": 0, "y": 0},
+            "points": [{"x": x, "y": y} for x, y in EXAMPLE_POINTS],
+            "uavs": [{"id": "a"}, {"id": "b"}],
+            "origin": {"lat": 48.137, "lon": 11.575},
+        }
+    )
+
+    def items(uav):
+        mission = uav_mission("plan", fleet, frame, body, request, uav)["mission"]["items"]
+        return [(i["command"], i["params"][0], i["params"][6]) for i in mission]
+
+    hover_m = EXAMPLE_CHARGER.hover_height_m
+    a, b = items("a"), items("b")
+    takeoff, speed = (22, 0.0, 30.0), (178, 1.0, None)
+    assert a[0] == takeoff and a[1][0] == speed[0]
+    assert [c for c, _, _ in a] == [22, 178, 16, 16, 16, 19, 16, 16, 20]
+    assert a[5] == (19, pytest.approx(320.0), hover_m)  # a's charge: at once
+    assert [c for c, _, _ in b] == [22, 178, 16, 16, 16, 21, 93, 22, 19, 16, 16, 20]
+    assert b[5] == (21, 0.0, 0.0)  # lands on the base ...
+    assert b[6][:2] == (93, pytest.approx(320.0))  # ... waits 320 s for the pad ...
+    assert b[7] == (22, 0.0, hover_m)  # ... takes off to the hover height and charges 320 s
+    assert b[8] == (19, pytest.approx(320.0), hover_m)

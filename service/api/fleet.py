@@ -159,9 +159,26 @@ def fleet_error(err: InstanceError) -> ApiError:
     return error
 
 
-def route_fleet(request: RouteRequest, fmt: str, state: PlannerState, settings: Settings, started: float):
-    """The fleet answer as JSON bytes and the strategy label; raises ApiError for bad input."""
+def route_fleet(
+    request: RouteRequest,
+    fmt: str,
+    state: PlannerState,
+    settings: Settings,
+    started: float,
+    uav_id: str | None = None,
+):
+    """The fleet answer as bytes (JSON, or the mission of UAV `uav_id` for plan and wpl) and the
+    strategy label; raises ApiError for bad input."""
     geographic_export = _check_export(request, fmt)
+    if fmt in MISSION_FORMATS:
+        uav_id = mission_uav(request, uav_id)
+    elif uav_id is not None:
+        raise ApiError(
+            422,
+            f"uav_id: picks the UAV of a plan or wpl export, not of format={fmt}",
+            "format_input",
+            "uav_id",
+        )
     fleet, frame = _request_fleet(request, settings)
     budget = _fleet_budget(request, settings, started, fleet)
     plan, evaluation, fallback_reason = _plan_checked(fleet, state, plan_options(request), budget)
@@ -174,6 +191,8 @@ def route_fleet(request: RouteRequest, fmt: str, state: PlannerState, settings: 
             "invalid_instance",
             "uavs",
         )
+    if fmt in MISSION_FORMATS:
+        return _mission_bytes(fmt, fleet, frame, body, request, uav_id), plan.strategy
     if geographic_export:
         collection = fleet_geojson(body, *_lat_lon(fleet, frame, request))
         if fmt == "geojson":
@@ -184,30 +203,66 @@ def route_fleet(request: RouteRequest, fmt: str, state: PlannerState, settings: 
 
 def _check_export(request: RouteRequest, fmt: str) -> bool:
     """Refuse the exports a fleet answer lacks; whether the answer carries a geographic export."""
-    if fmt in ("plan", "wpl"):
-        raise ApiError(
-            422,
-            f"format: a fleet answer has no {fmt} export yet (json or geojson)",
-            "format_input",
-            "format",
-        )
-    geographic_export = fmt == "geojson" or request.include_geojson
+    geographic_export = fmt in ("geojson", *MISSION_FORMATS) or request.include_geojson
     if geographic_export and request.chargers is not None:
-        field = "format" if fmt == "geojson" else "include_geojson"
+        field = "include_geojson" if fmt == "json" else "format"
         raise ApiError(
             422,
-            f"{field}: a fleet answer with several charging sites (`chargers`) has no geojson export yet",
+            f"{field}: a fleet answer with several charging sites (`chargers`) has no "
+            f"{'geojson' if fmt == 'json' else fmt} export yet",
             "format_input",
             field,
         )
     if geographic_export and not isinstance(request.base, LatLonPoint) and request.origin is None:
         raise ApiError(
             422,
-            "origin: a geojson export of an x/y request needs `origin`, the base station's WGS84 position",
+            f"origin: a {'geojson' if fmt == 'json' else fmt} export of an x/y request needs `origin`, "
+            "the base station's WGS84 position",
             "missing_origin",
             "origin",
         )
     return geographic_export
+
+
+MISSION_FORMATS = ("plan", "wpl")
+
+
+def mission_uav(request: RouteRequest, uav_id: str | None) -> str:
+    """The UAV whose mission a plan or wpl export of a fleet request is: `uav_id`, or the fleet's
+    only UAV; a 422 naming `uav_id` when it is missing with several UAVs or names none of them."""
+    ids = [spec.id for spec in request.uavs or []]
+    if uav_id is None and len(ids) == 1:
+        return ids[0]
+    if uav_id is None or uav_id not in ids:
+        said = "is needed" if uav_id is None else f"{uav_id!r} is not a UAV of this request"
+        raise ApiError(
+            422,
+            f"uav_id: a plan or wpl export is one UAV's mission; uav_id {said} (one of {', '.join(ids)})",
+            "format_input",
+            "uav_id",
+        )
+    return uav_id
+
+
+def uav_mission(
+    fmt: str, fleet: FleetInstance, frame: GeoFrame, body: dict[str, Any], request: RouteRequest, uav_id: str
+):
+    """UAV `uav_id`'s mission of a fleet answer in `fmt` (plan: a dict, wpl: text): its entry of the
+    body rendered as a single-UAV route on its own instance over all the fleet's points (route
+    indices are the fleet's), with its waits for a pad (service.formats.qgc)."""
+    from service.formats import render
+
+    i = next(k for k, u in enumerate(fleet.uavs) if u.id == uav_id)
+    instance = fleet.uav_instance(i, range(1, fleet.n_points + 1))
+    nodes, starts = _lat_lon(fleet, frame, request)
+    own = replace(frame, lat_lon_deg=np.asarray(nodes), start_lat_lon_deg=starts.get(uav_id))
+    content, _ = render(fmt, body["fleet"][i], instance, own)
+    return content
+
+
+def _mission_bytes(fmt, fleet, frame, body, request, uav_id) -> bytes:
+    content = uav_mission(fmt, fleet, frame, body, request, uav_id)
+    return (content if isinstance(content, str) else json.dumps(content, allow_nan=False)).encode("utf-8")
 
 
 def _request_fleet(request: RouteRequest, settings: Settings) -> tuple[FleetInstance, GeoFrame]:
@@ -260,6 +315,7 @@ def _lat_lon(fleet: FleetInstance, frame: GeoFrame, request: RouteRequest):
     lat0, lon0 = frame.origin_deg  # type: ignore[misc]
     rel = fleet.coords_m - fleet.coords_m[0]
     nodes = local_m_to_wgs84(rel[:, 0], rel[:, 1], lat0, lon0)
+    nodes[0] = (lat0, lon0)  # the base is the origin, exactly
     for u in fleet.uavs:
         if u.start is not None:
             east, north = u.start.position_m - fleet.coords_m[0]
@@ -388,15 +444,22 @@ def solve_fleet(request: RouteRequest, planner, budget_ms: float) -> dict[str, A
     return body
 
 
-def fleet_export(fmt: str, request: RouteRequest, body: dict[str, Any]) -> dict[str, Any]:
-    """A fleet body in `fmt` for `uav-route solve --format`: geojson (plan and wpl: not yet)."""
-    if fmt != "geojson":
-        raise ValueError(f"a fleet answer has no {fmt} export yet (json or geojson)")
+def fleet_export(fmt: str, request: RouteRequest, body: dict[str, Any], uav_id: str | None = None):
+    """A fleet body in `fmt` for `uav-route solve --format`: geojson, or UAV `uav_id`'s plan or wpl
+    mission; ValueError naming what is missing."""
+    if fmt not in ("geojson", *MISSION_FORMATS):
+        raise ValueError(f"a fleet answer has no {fmt} export (json, geojson, plan or wpl)")
     if request.chargers is not None:
-        raise ValueError("a fleet answer with several charging sites (`chargers`) has no geojson export yet")
+        raise ValueError(f"a fleet answer with several charging sites (`chargers`) has no {fmt} export yet")
     if not isinstance(request.base, LatLonPoint) and request.origin is None:
         raise ValueError(
-            "origin: a geojson export of an x/y request needs `origin`, the base's WGS84 position"
+            f"origin: a {fmt} export of an x/y request needs `origin`, the base's WGS84 position"
         )
     fleet, frame = request_to_fleet(request, DEFAULT_MAX_POINTS)
+    if fmt in MISSION_FORMATS:
+        try:
+            uav_id = mission_uav(request, uav_id)
+        except ApiError as err:
+            raise ValueError(err.error) from None
+        return uav_mission(fmt, fleet, frame, body, request, uav_id)
     return fleet_geojson(body, *_lat_lon(fleet, frame, request))

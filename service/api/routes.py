@@ -109,8 +109,10 @@ def route_sync(
     metrics: Metrics,
     started: float,
     cancel: CancelToken | None = None,
+    uav_id: str | None = None,
 ) -> RouteOutcome:
     """Everything CPU-bound for one request, run in one worker thread: parse, plan, check, render.
+    `uav_id` picks the fleet UAV whose mission a plan or wpl export is.
 
     Runs inside `cancel`'s scope: the planner's loops stop soon after the client disconnects.
     """
@@ -118,7 +120,7 @@ def route_sync(
         raise _client_closed()
     # extreme parameters are refused below, not warned about
     with np.errstate(all="ignore"), cancel_scope(cancel):
-        return _route(raw, fmt, state, settings, metrics, started)
+        return _route(raw, fmt, state, settings, metrics, started, uav_id)
 
 
 def _client_closed() -> ApiError:
@@ -161,16 +163,29 @@ async def plan_while_connected(request: Request, work, cancel: CancelToken) -> R
 
 
 def _route(
-    raw: bytes, fmt: str, state: PlannerState, settings: Settings, metrics: Metrics, started: float
+    raw: bytes,
+    fmt: str,
+    state: PlannerState,
+    settings: Settings,
+    metrics: Metrics,
+    started: float,
+    uav_id: str | None = None,
 ) -> RouteOutcome:
     try:
         request = RouteRequest.model_validate_json(raw)
     except ValidationError as err:
         raise from_validation_error(err) from None
     if request.uavs is not None:  # a fleet (PROBLEM.md section 7): service.api.fleet answers it
-        content, strategy = route_fleet(request, fmt, state, settings, started)
+        content, strategy = route_fleet(request, fmt, state, settings, started, uav_id)
         media_type = FORMAT_MEDIA_TYPES.get(fmt, "application/json")
         return RouteOutcome(content, media_type, strategy_label(strategy))
+    if uav_id is not None:
+        raise ApiError(
+            422,
+            "uav_id: picks a UAV of a fleet request (`uavs`); this request has one `uav`",
+            "format_input",
+            "uav_id",
+        )
     parsed = _parsed(request, settings)
     check_export_fields(fmt, request, parsed)
     budget_ms = requested_budget_ms(request.latency_budget_ms, settings)
@@ -284,6 +299,13 @@ async def post_route(
         OutputFormatName,
         Query(description="json (default), geojson, plan (QGroundControl) or wpl (QGC waypoint list)"),
     ] = "json",
+    uav_id: Annotated[
+        str | None,
+        Query(
+            description="a fleet request's plan or wpl export: the id of the UAV whose mission it is "
+            "(needed with more than one UAV)"
+        ),
+    ] = None,
 ) -> Response:
     # The budget is the caller's: it counts from the request's arrival in the app (the metrics
     # middleware's clock, before routing and the body's read and parse).
@@ -292,7 +314,8 @@ async def post_route(
     check_content_type(request)
     raw = await read_body(request, settings.max_body_bytes, settings.body_timeout_s)
     cancel = CancelToken()
-    work = partial(route_sync, raw, format, state, settings, request.app.state.metrics, started, cancel)
+    metrics = request.app.state.metrics
+    work = partial(route_sync, raw, format, state, settings, metrics, started, cancel, uav_id)
     outcome = await plan_while_connected(request, work, cancel)
     request.state.strategy = outcome.strategy
     return Response(outcome.content, media_type=outcome.media_type)

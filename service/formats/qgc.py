@@ -8,6 +8,10 @@ Mission items (MAVLink MAV_CMD numbers), altitudes relative to the base (MAV_FRA
   hover height (`charger.hover_height_m`) for the trip's `hover_charge_s` (param 1, seconds);
   after the last trip NAV_RETURN_TO_LAUNCH (20), or, when the request sets
   `recharge_after_last_trip`, the base waypoint, the final hover charge and NAV_LAND (21) on the base.
+One UAV of a fleet (PROBLEM.md section 7) that waits for a pad after a trip lands first: the base
+waypoint, NAV_LAND (21), NAV_DELAY (93) for the trip's `wait_s` (param 1, seconds), NAV_TAKEOFF (22)
+to the hover height, then the loiter. Whether a mission goes on after its NAV_LAND is the
+autopilot's: ArduPilot Copter does with the MIS_OPTIONS option "continue after land"; check yours.
 The loiter time is exact; ArduPilot stores it in whole seconds (it truncates the fraction).
 """
 
@@ -25,6 +29,7 @@ MAV_CMD_NAV_LOITER_TIME = 19
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_NAV_DELAY = 93
 MAV_CMD_DO_CHANGE_SPEED = 178
 MAV_FRAME_GLOBAL = 0
 MAV_FRAME_MISSION = 2
@@ -86,6 +91,11 @@ def mission_items(
             continue
         hover_s = float(view.summary["hover_charge_s"])
         items.append(over(0))
+        wait_s = float(view.summary.get("wait_s") or 0.0)  # a fleet's wait for a pad, landed
+        if wait_s > 0.0:
+            items.append(over(0, MAV_CMD_NAV_LAND, alt=0.0))
+            items.append(MissionItem(MAV_CMD_NAV_DELAY, MAV_FRAME_MISSION, (wait_s, -1.0, -1.0, -1.0)))
+            items.append(over(0, MAV_CMD_NAV_TAKEOFF, alt=hover_height))
         items.append(over(0, MAV_CMD_NAV_LOITER_TIME, (hover_s, 0.0, 0.0, 0.0), alt=hover_height))
         if last:
             items.append(over(0, MAV_CMD_NAV_LAND, alt=0.0))
