@@ -284,6 +284,27 @@ def test_api_answer_with_sites_passes_the_evaluator(client):
     assert body["decoding"]["wall_ms"] <= 300 + 100
 
 
+def test_geojson_with_sites_lands_each_trip_where_the_answer_says(client):
+    r = client.post("/route?format=geojson", json=request(origin={"lat": 48.137, "lon": 11.575}))
+    assert r.status_code == 200, r.text
+    features = r.json()["features"]
+    (east,) = [f for f in features if f["properties"]["kind"] == "site"]
+    assert east["properties"] == {"kind": "site", "id": "east", "index": -2, "pads": 2}
+    lon, lat = east["geometry"]["coordinates"]  # 6 km east of the base
+    assert lat == pytest.approx(48.137, abs=1e-4)  # the tangent plane bends away from the parallel
+    assert (lon - 11.575) * 111320.0 * np.cos(np.radians(48.137)) == pytest.approx(6000.0, rel=2e-3)
+    where = {"base": [11.575, 48.137], "east": [lon, lat]}
+    trips = [f for f in features if f["properties"]["kind"] == "trip"]
+    assert trips and {f["properties"]["to_site"] for f in trips} <= {"base", "east"}
+    for f in trips:
+        line, props = f["geometry"]["coordinates"], f["properties"]
+        assert line[-1] == pytest.approx(where[props["to_site"]], abs=1e-12)
+        if props["from_site"] is not None:
+            assert line[0] == pytest.approx(where[props["from_site"]], abs=1e-12)
+    r = client.post("/route?format=plan&uav_id=a", json=request(origin={"lat": 48.137, "lon": 11.575}))
+    assert r.status_code == 422 and r.json()["field"] == "format"
+
+
 def test_api_one_site_answer_has_no_site_fields(client):
     body = request()
     body.pop("chargers")
@@ -327,15 +348,15 @@ def test_api_point_no_uav_serves_from_any_site_and_lost_start(client):
     assert r.status_code == 422 and r.json()["field"] == "uavs[1].start"
 
 
-def test_api_single_uav_with_chargers_and_geojson_are_422(client):
+def test_api_single_uav_with_chargers_is_422_and_include_geojson_has_the_sites(client):
     body = request(uav=POWERS)
     body.pop("uavs")
     r = client.post("/route", json=body)
     assert r.status_code == 422 and r.json()["field"] == "chargers"
-    r = client.post("/route?format=geojson", json=request(origin={"lat": 50.0, "lon": 8.0}))
-    assert r.status_code == 422 and r.json()["field"] == "format"
     r = client.post("/route", json=request(origin={"lat": 50.0, "lon": 8.0}, include_geojson=True))
-    assert r.status_code == 422 and r.json()["field"] == "include_geojson"
+    assert r.status_code == 200, r.text
+    kinds = [f["properties"]["kind"] for f in r.json()["geojson"]["features"]]
+    assert kinds.count("site") == 1 and kinds.count("base") == 1
 
 
 def test_api_lat_lon_sites(client):
@@ -351,6 +372,10 @@ def test_api_lat_lon_sites(client):
     sites = r.json()["sites"]
     assert sites[1]["lat"] == pytest.approx(50.0) and sites[1]["lon"] == pytest.approx(8.08)
     assert sites[1]["x"] == pytest.approx(5736, rel=1e-3)  # 0.08 deg of longitude at 50 N
+    r = client.post("/route?format=geojson", json=body)
+    assert r.status_code == 200, r.text
+    (east,) = [f for f in r.json()["features"] if f["properties"]["kind"] == "site"]
+    assert east["geometry"]["coordinates"] == [8.08, 50.0]  # the request's own position
 
 
 @pytest.fixture(scope="module")

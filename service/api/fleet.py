@@ -204,14 +204,13 @@ def route_fleet(
 def _check_export(request: RouteRequest, fmt: str) -> bool:
     """Refuse the exports a fleet answer lacks; whether the answer carries a geographic export."""
     geographic_export = fmt in ("geojson", *MISSION_FORMATS) or request.include_geojson
-    if geographic_export and request.chargers is not None:
-        field = "include_geojson" if fmt == "json" else "format"
+    if fmt in MISSION_FORMATS and request.chargers is not None:
         raise ApiError(
             422,
-            f"{field}: a fleet answer with several charging sites (`chargers`) has no "
-            f"{'geojson' if fmt == 'json' else fmt} export yet",
+            f"format: a fleet answer with several charging sites (`chargers`) has no {fmt} export yet "
+            "(json or geojson)",
             "format_input",
-            field,
+            "format",
         )
     if geographic_export and not isinstance(request.base, LatLonPoint) and request.origin is None:
         raise ApiError(
@@ -254,7 +253,7 @@ def uav_mission(
 
     i = next(k for k, u in enumerate(fleet.uavs) if u.id == uav_id)
     instance = fleet.uav_instance(i, range(1, fleet.n_points + 1))
-    nodes, starts = _lat_lon(fleet, frame, request)
+    nodes, starts, _ = _lat_lon(fleet, frame, request)
     own = replace(frame, lat_lon_deg=np.asarray(nodes), start_lat_lon_deg=starts.get(uav_id))
     content, _ = render(fmt, body["fleet"][i], instance, own)
     return content
@@ -304,14 +303,19 @@ def _plan_checked(
 
 
 def _lat_lon(fleet: FleetInstance, frame: GeoFrame, request: RouteRequest):
-    """(n+1, 2) lat/lon of the base and points, and each started UAV's (lat, lon): a lat/lon
-    request's own, or an x/y request's placed around `origin` (x east, y north of the base)."""
+    """(n+1, 2) lat/lon of the base and points, each started UAV's (lat, lon) and each charging
+    site's id -> (lat, lon) (the base's included): a lat/lon request's own, or an x/y request's
+    placed around `origin` (x east, y north of the base)."""
     starts: dict[str, tuple[float, float]] = {}
+    sites: dict[str, tuple[float, float]] = {}
     if frame.lat_lon_deg is not None:
         for spec in request.uavs or []:
             if spec.start is not None:
                 starts[spec.id] = (spec.start.lat, spec.start.lon)  # type: ignore[union-attr]
-        return frame.lat_lon_deg, starts
+        sites["base"] = (float(frame.lat_lon_deg[0][0]), float(frame.lat_lon_deg[0][1]))
+        for spec in request.chargers or []:
+            sites[spec.id] = (spec.lat, spec.lon)  # type: ignore[union-attr]
+        return frame.lat_lon_deg, starts, sites
     lat0, lon0 = frame.origin_deg  # type: ignore[misc]
     rel = fleet.coords_m - fleet.coords_m[0]
     nodes = local_m_to_wgs84(rel[:, 0], rel[:, 1], lat0, lon0)
@@ -321,7 +325,11 @@ def _lat_lon(fleet: FleetInstance, frame: GeoFrame, request: RouteRequest):
             east, north = u.start.position_m - fleet.coords_m[0]
             lat, lon = local_m_to_wgs84(np.array([east]), np.array([north]), lat0, lon0)[0]
             starts[u.id] = (float(lat), float(lon))
-    return nodes, starts
+    site_rel = fleet.site_xy_m - fleet.coords_m[0]
+    placed = local_m_to_wgs84(site_rel[:, 0], site_rel[:, 1], lat0, lon0)
+    for k in range(fleet.n_sites):
+        sites[fleet.site_id(k)] = (lat0, lon0) if k == 0 else (float(placed[k][0]), float(placed[k][1]))
+    return nodes, starts, sites
 
 
 def _finite(value) -> bool:
@@ -449,7 +457,7 @@ def fleet_export(fmt: str, request: RouteRequest, body: dict[str, Any], uav_id: 
     mission; ValueError naming what is missing."""
     if fmt not in ("geojson", *MISSION_FORMATS):
         raise ValueError(f"a fleet answer has no {fmt} export (json, geojson, plan or wpl)")
-    if request.chargers is not None:
+    if request.chargers is not None and fmt in MISSION_FORMATS:
         raise ValueError(f"a fleet answer with several charging sites (`chargers`) has no {fmt} export yet")
     if not isinstance(request.base, LatLonPoint) and request.origin is None:
         raise ValueError(
