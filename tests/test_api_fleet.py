@@ -167,7 +167,9 @@ def test_fleet_plan_is_one_uavs_mission_named_by_uav_id(client):
     first = plan["mission"]["items"][0]
     assert first["command"] == 16  # b starts in the air at (500, 0): a waypoint, no take-off
     assert first["params"][4] == pytest.approx(48.137, abs=1e-6)
-    assert first["params"][5] == pytest.approx(11.575 + 500.0 / (111320.0 * np.cos(np.radians(48.137))), rel=1e-4)
+    assert first["params"][5] == pytest.approx(
+        11.575 + 500.0 / (111320.0 * np.cos(np.radians(48.137))), rel=1e-4
+    )
     r = client.post("/route?format=wpl&uav_id=a", json=located)
     assert r.status_code == 200 and r.text.startswith("QGC WPL 110\n")
     solo = request(uavs=[{"id": "solo", **POWERS}], origin={"lat": 48.137, "lon": 11.575})
