@@ -301,8 +301,8 @@ def test_geojson_with_sites_lands_each_trip_where_the_answer_says(client):
         assert line[-1] == pytest.approx(where[props["to_site"]], abs=1e-12)
         if props["from_site"] is not None:
             assert line[0] == pytest.approx(where[props["from_site"]], abs=1e-12)
-    r = client.post("/route?format=plan&uav_id=a", json=request(origin={"lat": 48.137, "lon": 11.575}))
-    assert r.status_code == 422 and r.json()["field"] == "format"
+    r = client.post("/route?format=wpl&uav_id=a", json=request(origin={"lat": 48.137, "lon": 11.575}))
+    assert r.status_code == 200 and r.text.startswith("QGC WPL 110"), r.text
 
 
 def test_api_one_site_answer_has_no_site_fields(client):
@@ -417,3 +417,44 @@ def test_a_fleet_of_one_with_sites(recharge_after_last_trip):
         base_only(fleet), plan_fleet(base_only(fleet), PLANNER, OPTIONS, Budget.start(200)).routes
     )
     assert ev.makespan_s <= alone.makespan_s * (1 + 1e-9)
+
+
+def test_worked_example_missions_charge_and_land_at_the_site_each_trip_ends_at():
+    """Section 8's worked example as QGroundControl missions: a charges 200 s over east and ends
+    there (NAV_LAND, not RTL home); b lands at east, waits 100 s, charges 340 s, flies home (RTL)."""
+    from service.api.fleet import fleet_body, uav_mission
+    from service.api.schemas import RouteRequest
+    from service.planning.fleet import FleetPlan
+    from service.planning.frame import GeoFrame
+
+    high = dataclasses.replace(CHARGER, hover_height_m=3.0)
+    fleet = east(charger=high)
+    evaluation = evaluate_fleet(fleet, ROUTES)
+    plan = FleetPlan(ROUTES, (evaluation.makespan_s,), "given", 0.0, 0.0, [], None)
+    frame = GeoFrame([None] * 5, origin_deg=(48.137, 11.575))
+    body = fleet_body(fleet, frame, evaluation, plan)
+    request = RouteRequest.model_validate(
+        {
+            "base": {"x": 0, "y": 0},
+            "points": [{"x": x, "y": y} for x, y in POINTS],
+            "uavs": [{"id": "a"}, {"id": "b"}],
+            "chargers": [{"id": "east", "x": 6000.0, "y": 0.0, "hover_height_m": 3.0}],
+            "origin": {"lat": 48.137, "lon": 11.575},
+        }
+    )
+
+    def items(uav):
+        mission = uav_mission("plan", fleet, frame, body, request, uav)["mission"]["items"]
+        return [(i["command"], i["params"][0], round(i["params"][5], 5), i["params"][6]) for i in mission]
+
+    lon_east = round(items("a")[3][2], 5)
+    assert lon_east == pytest.approx(11.575 + 6000.0 / (111320.0 * np.cos(np.radians(48.137))), abs=2e-4)
+    base_hover = CHARGER.hover_height_m
+    a, b = items("a"), items("b")
+    assert [c for c, *_ in a] == [22, 178, 16, 16, 19, 16, 16, 16, 21]
+    assert a[4] == (19, pytest.approx(200.0), lon_east, 3.0)  # a's charge over east, at east's height
+    assert a[7][2] == lon_east and a[8] == (21, 0.0, lon_east, 0.0)  # ends at east: lands there
+    assert [c for c, *_ in b] == [22, 178, 16, 16, 21, 93, 22, 19, 16, 20]
+    assert b[4] == (21, 0.0, lon_east, 0.0) and b[5][:2] == (93, pytest.approx(100.0))
+    assert b[6] == (22, 0.0, lon_east, 3.0) and b[7] == (19, pytest.approx(340.0), lon_east, 3.0)
+    assert base_hover != 3.0  # (east's own hover height, not the base's)

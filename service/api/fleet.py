@@ -204,14 +204,6 @@ def route_fleet(
 def _check_export(request: RouteRequest, fmt: str) -> bool:
     """Refuse the exports a fleet answer lacks; whether the answer carries a geographic export."""
     geographic_export = fmt in ("geojson", *MISSION_FORMATS) or request.include_geojson
-    if fmt in MISSION_FORMATS and request.chargers is not None:
-        raise ApiError(
-            422,
-            f"format: a fleet answer with several charging sites (`chargers`) has no {fmt} export yet "
-            "(json or geojson)",
-            "format_input",
-            "format",
-        )
     if geographic_export and not isinstance(request.base, LatLonPoint) and request.origin is None:
         raise ApiError(
             422,
@@ -248,14 +240,19 @@ def uav_mission(
 ):
     """UAV `uav_id`'s mission of a fleet answer in `fmt` (plan: a dict, wpl: text): its entry of the
     body rendered as a single-UAV route on its own instance over all the fleet's points (route
-    indices are the fleet's), with its waits for a pad (service.formats.qgc)."""
-    from service.formats import render
+    indices are the fleet's), with its waits for a pad and its landings at other charging sites
+    (service.formats.qgc)."""
+    from service.formats import SitePlace, render
 
     i = next(k for k, u in enumerate(fleet.uavs) if u.id == uav_id)
     instance = fleet.uav_instance(i, range(1, fleet.n_points + 1))
-    nodes, starts, _ = _lat_lon(fleet, frame, request)
+    nodes, starts, sites = _lat_lon(fleet, frame, request)
     own = replace(frame, lat_lon_deg=np.asarray(nodes), start_lat_lon_deg=starts.get(uav_id))
-    content, _ = render(fmt, body["fleet"][i], instance, own)
+    places = {
+        site_node(k): SitePlace(*sites[fleet.site_id(k)], fleet.site_charger(k).hover_height_m)
+        for k in range(1, fleet.n_sites)
+    }
+    content, _ = render(fmt, body["fleet"][i], instance, own, places)
     return content
 
 
@@ -457,8 +454,6 @@ def fleet_export(fmt: str, request: RouteRequest, body: dict[str, Any], uav_id: 
     mission; ValueError naming what is missing."""
     if fmt not in ("geojson", *MISSION_FORMATS):
         raise ValueError(f"a fleet answer has no {fmt} export (json, geojson, plan or wpl)")
-    if request.chargers is not None and fmt in MISSION_FORMATS:
-        raise ValueError(f"a fleet answer with several charging sites (`chargers`) has no {fmt} export yet")
     if not isinstance(request.base, LatLonPoint) and request.origin is None:
         raise ValueError(
             f"origin: a {fmt} export of an x/y request needs `origin`, the base's WGS84 position"

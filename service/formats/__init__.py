@@ -13,7 +13,7 @@ from typing import Any
 from service.core.instance import Instance
 from service.formats.geojson import to_geojson
 from service.formats.mission import FormatError
-from service.formats.qgc import to_plan, to_wpl
+from service.formats.qgc import SitePlace, to_plan, to_wpl
 from service.planning.frame import GeoFrame
 
 FORMATS = ("json", "geojson", "plan", "wpl")
@@ -25,19 +25,24 @@ MEDIA_TYPES = {
 }
 FILE_SUFFIXES = {"json": ".json", "geojson": ".geojson", "plan": ".plan", "wpl": ".waypoints"}
 
-__all__ = ["FILE_SUFFIXES", "FORMATS", "MEDIA_TYPES", "FormatError", "render"]
+__all__ = ["FILE_SUFFIXES", "FORMATS", "MEDIA_TYPES", "FormatError", "SitePlace", "render"]
 
 
 def render(
-    fmt: str, body: dict[str, Any], instance: Instance, frame: GeoFrame
+    fmt: str,
+    body: dict[str, Any],
+    instance: Instance,
+    frame: GeoFrame,
+    sites: dict[int, SitePlace] | None = None,
 ) -> tuple[str | dict[str, Any], str]:
-    """The response `body` for `instance` and its `frame` in format `fmt`: (dict or text, media type)."""
+    """The response `body` for `instance` and its `frame` in format `fmt`: (dict or text, media type).
+    `sites`: a fleet UAV's further charging sites by route index, for plan and wpl."""
     if fmt == "json":
         return body, MEDIA_TYPES["json"]
     if fmt == "geojson":
         return to_geojson(body, instance, frame), MEDIA_TYPES["geojson"]
     if fmt == "plan":
-        return to_plan(body, instance, frame), MEDIA_TYPES["plan"]
+        return to_plan(body, instance, frame, sites), MEDIA_TYPES["plan"]
     if fmt == "wpl":
-        return to_wpl(body, instance, frame), MEDIA_TYPES["wpl"]
+        return to_wpl(body, instance, frame, sites), MEDIA_TYPES["wpl"]
     raise FormatError(f"unknown format {fmt!r}: one of {', '.join(FORMATS)}", "format")

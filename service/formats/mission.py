@@ -31,7 +31,8 @@ class TripView:
     depart_s: float  # mission clock at take-off from the base
     arrive_s: list[float]  # mission clock on arrival at each point, then at the base
     hover_counted: bool  # whether the hover after this trip is part of mission_time_s
-    origin: int = 0  # where the trip departs: the base, or the start (-1) for a start's first trip
+    origin: int = 0  # where the trip departs: the base, the start (-1) for a start's first trip, or a site
+    landing: int = 0  # where it lands: the base, or a fleet's charging site k (route index -(k+1))
 
 
 def node_lat_lon(instance: Instance, frame: GeoFrame, fmt: str) -> np.ndarray:
@@ -67,7 +68,8 @@ def node_lat_lon(instance: Instance, frame: GeoFrame, fmt: str) -> np.ndarray:
 def trip_views(body: dict[str, Any], instance: Instance) -> list[TripView]:
     """Split the body's legs by trip and run the mission clock: flight, each point's task hover
     (before it flies on), and the counted recharge before each later departure. With a start,
-    trip 0 leaves from the start (index -1) at clock 0."""
+    trip 0 leaves from the start (index -1) at clock 0. A fleet UAV's trip may land at another
+    charging site (PROBLEM.md section 8, a route index <= -2); the next one leaves from there."""
     legs = body["legs"]
     trips = body["trips"]
     hover_s = instance.hover_s if instance.hover_s is not None else np.zeros(instance.n_points + 1)
@@ -75,12 +77,16 @@ def trip_views(body: dict[str, Any], instance: Instance) -> list[TripView]:
     views: list[TripView] = []
     clock = 0.0
     cursor = 0
+    landed = 0
     for k, trip in enumerate(trips):
         points = [int(p) for p in trip["points"]]
         trip_legs = legs[cursor : cursor + len(points) + 1]
         cursor += len(points) + 1
-        origin = -1 if from_start and k == 0 else 0
-        expected = list(zip([origin, *points], [*points, 0]))
+        origin = -1 if from_start and k == 0 else landed
+        landed = int(trip_legs[-1]["to"]) if trip_legs and int(trip_legs[-1]["to"]) <= 0 else 0
+        if landed == -1:
+            raise FormatError(f"the response body's trip {k} lands at the start", "legs")
+        expected = list(zip([origin, *points], [*points, landed]))
         if [(leg["from"], leg["to"]) for leg in trip_legs] != expected:
             raise FormatError(f"the response body's legs do not follow trip {k}", "legs")
         depart = clock
@@ -90,7 +96,7 @@ def trip_views(body: dict[str, Any], instance: Instance) -> list[TripView]:
             arrivals.append(clock)
             clock += float(hover_s[int(leg["to"])])
         last = k == len(trips) - 1
-        views.append(TripView(k, points, trip_legs, trip, depart, arrivals, not last, origin))
+        views.append(TripView(k, points, trip_legs, trip, depart, arrivals, not last, origin, landed))
         if not last:
             clock += float(trip["hover_charge_s"])
     if cursor != len(legs):

@@ -8,7 +8,10 @@ Mission items (MAVLink MAV_CMD numbers), altitudes relative to the base (MAV_FRA
   hover height (`charger.hover_height_m`) for the trip's `hover_charge_s` (param 1, seconds);
   after the last trip NAV_RETURN_TO_LAUNCH (20), or, when the request sets
   `recharge_after_last_trip`, the base waypoint, the final hover charge and NAV_LAND (21) on the base.
-One UAV of a fleet (PROBLEM.md section 7) that waits for a pad after a trip lands first: the base
+A fleet UAV's trip that lands at another charging site (PROBLEM.md section 8) ends over that site
+and charges there at its charger's hover height (a last trip there: its waypoint and NAV_LAND, not
+RTL, which flies home to the base). One UAV of a fleet (section 7) that waits for a pad after a
+trip lands first: the base
 waypoint, NAV_LAND (21), NAV_DELAY (93) for the trip's `wait_s` (param 1, seconds), NAV_TAKEOFF (22)
 to the hover height, then the loiter. Whether a mission goes on after its NAV_LAND is the
 autopilot's: ArduPilot Copter does with the MIS_OPTIONS option "continue after land"; check yours.
@@ -57,18 +60,34 @@ class MissionItem:
     alt: float = 0.0
 
 
+@dataclass(frozen=True)
+class SitePlace:
+    """A fleet's further charging site for the mission: its WGS84 position and hover height."""
+
+    lat: float
+    lon: float
+    hover_height_m: float
+
+
 def mission_items(
-    body: dict[str, Any], instance: Instance, frame: GeoFrame, fmt: str
+    body: dict[str, Any],
+    instance: Instance,
+    frame: GeoFrame,
+    fmt: str,
+    sites: dict[int, SitePlace] | None = None,
 ) -> tuple[list[MissionItem], tuple]:
-    """The mission items (home excluded) and the home position (lat, lon)."""
+    """The mission items (home excluded) and the home position (lat, lon). `sites`: a fleet UAV's
+    further charging sites by route index (-(k+1), PROBLEM.md section 8), where its trips may land."""
     lat_lon = node_lat_lon(instance, frame, fmt)
     altitude = float(frame.altitude_m)
-    hover_height = float(instance.charger.hover_height_m)
+    sites = sites or {}
+    hover_height = {0: float(instance.charger.hover_height_m)}
+    hover_height.update({index: site.hover_height_m for index, site in sites.items()})
     base_lat, base_lon = (float(v) for v in lat_lon[0])
     rel = MAV_FRAME_GLOBAL_RELATIVE_ALT
 
     def over(index: int, command: int = MAV_CMD_NAV_WAYPOINT, params=(0.0, 0.0, 0.0, 0.0), alt=altitude):
-        lat, lon = lat_lon[index]
+        lat, lon = (sites[index].lat, sites[index].lon) if index <= -2 else lat_lon[index]
         return MissionItem(command, rel, tuple(float(p) for p in params), float(lat), float(lon), alt)
 
     # from a start the UAV is in the air: the mission begins at its current position
@@ -86,25 +105,33 @@ def mission_items(
             for point in view.points
         ]
         last = view.index == len(views) - 1
+        site = view.landing
         if last and not instance.recharge_after_last_trip:
-            items.append(MissionItem(MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_MISSION, (0.0, 0.0, 0.0, 0.0)))
+            if site == 0:
+                items.append(
+                    MissionItem(MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_MISSION, (0.0, 0.0, 0.0, 0.0))
+                )
+            else:  # home is the base: land where the last trip ends
+                items += [over(site), over(site, MAV_CMD_NAV_LAND, alt=0.0)]
             continue
         hover_s = float(view.summary["hover_charge_s"])
-        items.append(over(0))
+        items.append(over(site))
         wait_s = float(view.summary.get("wait_s") or 0.0)  # a fleet's wait for a pad, landed
         if wait_s > 0.0:
-            items.append(over(0, MAV_CMD_NAV_LAND, alt=0.0))
+            items.append(over(site, MAV_CMD_NAV_LAND, alt=0.0))
             items.append(MissionItem(MAV_CMD_NAV_DELAY, MAV_FRAME_MISSION, (wait_s, -1.0, -1.0, -1.0)))
-            items.append(over(0, MAV_CMD_NAV_TAKEOFF, alt=hover_height))
-        items.append(over(0, MAV_CMD_NAV_LOITER_TIME, (hover_s, 0.0, 0.0, 0.0), alt=hover_height))
+            items.append(over(site, MAV_CMD_NAV_TAKEOFF, alt=hover_height[site]))
+        items.append(over(site, MAV_CMD_NAV_LOITER_TIME, (hover_s, 0.0, 0.0, 0.0), alt=hover_height[site]))
         if last:
-            items.append(over(0, MAV_CMD_NAV_LAND, alt=0.0))
+            items.append(over(site, MAV_CMD_NAV_LAND, alt=0.0))
     return items, (base_lat, base_lon)
 
 
-def to_plan(body: dict[str, Any], instance: Instance, frame: GeoFrame) -> dict[str, Any]:
+def to_plan(
+    body: dict[str, Any], instance: Instance, frame: GeoFrame, sites: dict[int, SitePlace] | None = None
+) -> dict[str, Any]:
     """A QGroundControl plan file (fileType Plan, version 1; mission version 2)."""
-    items, (home_lat, home_lon) = mission_items(body, instance, frame, "plan")
+    items, (home_lat, home_lon) = mission_items(body, instance, frame, "plan", sites)
     speed = float(instance.speed_mps)
     plan_items = []
     for seq, item in enumerate(items, start=1):
@@ -149,9 +176,11 @@ def _row(seq: int, current: int, frame: int, command: int, values) -> str:
     return "\t".join(cells)
 
 
-def to_wpl(body: dict[str, Any], instance: Instance, frame: GeoFrame) -> str:
+def to_wpl(
+    body: dict[str, Any], instance: Instance, frame: GeoFrame, sites: dict[int, SitePlace] | None = None
+) -> str:
     """`QGC WPL 110`: row 0 is home (the base), then the mission items, tab-separated."""
-    items, (home_lat, home_lon) = mission_items(body, instance, frame, "wpl")
+    items, (home_lat, home_lon) = mission_items(body, instance, frame, "wpl", sites)
     rows = [
         "QGC WPL 110",
         _row(0, 1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0, home_lat, home_lon, 0)),
