@@ -270,15 +270,27 @@ def test_fleet_answer_has_what_the_map_page_reads(client):
         assert entry["uav"] in uavs and entry["kind"] in ("flight", "wait", "charge")
         assert 0 <= entry["start_s"] <= entry["end_s"] <= body["makespan_s"] + 1e-6
 
-    # the GeoJSON button posts the same request to /route?format=geojson; the page compares the routes
-    doc = client.post("/route?format=geojson", json=request)
+    # the download buttons post the routes shown to /web/export: re-checked and rendered, not re-planned
+    routes = [entry["route"] for entry in body["fleet"]]
+    doc = client.post("/web/export?format=geojson", json={"request": request, "routes": routes})
     assert doc.status_code == 200, doc.text
+    assert 'filename="fleet.geojson"' in doc.headers["content-disposition"]
     collection = doc.json()
     assert collection["type"] == "FeatureCollection"
-    assert [len(u["route"]) > 0 for u in collection["fleet"]["uavs"]] == [True, True]
+    assert [u["route"] for u in collection["fleet"]["uavs"]] == routes
+    assert collection["fleet"]["makespan_s"] == pytest.approx(body["makespan_s"], rel=1e-12)
+    plan = client.post("/web/export?format=plan", json={"request": request, "routes": routes, "uav_id": "uav-2"})
+    assert plan.status_code == 200 and 'filename="uav-2.plan"' in plan.headers["content-disposition"]
+    assert plan.json()["fileType"] == "Plan"
     # refusals carry the message the page shows in its status line
+    unnamed = client.post("/web/export?format=wpl", json={"request": request, "routes": routes})
+    assert unnamed.status_code == 422 and unnamed.json()["field"] == "uav_id"
+    broken = client.post("/web/export?format=geojson", json={"request": request, "routes": routes[::-1][:1]})
+    assert broken.status_code == 422 and broken.json()["field"] == "routes"
+    twice = client.post("/web/export?format=geojson", json={"request": request, "routes": [routes[0], routes[0]]})
+    assert twice.status_code == 422 and twice.json()["field"] == "routes"  # points served twice
     no_origin = {k: v for k, v in request.items() if k != "origin"}
-    refused = client.post("/route?format=geojson", json=no_origin)
+    refused = client.post("/web/export?format=geojson", json={"request": no_origin, "routes": routes})
     assert refused.status_code == 422 and refused.json()["field"] == "origin" and refused.json()["error"]
     far = page_fleet_request(points=request["points"] + [{"x": 90000.0, "y": 0.0}])
     unserved = client.post("/route", json=far)
@@ -290,7 +302,8 @@ def test_page_has_the_fleet_controls(client):
     for needle in ('id="fleet-uavs"', 'id="fleet-pads"', 'id="fleet-objective"', 'id="timeline-wrap"'):
         assert needle in page, needle
     script = client.get("/web/app.js").text
-    assert "/route?format=geojson" in script and 'id: "timeline"' in script
+    assert "uav_id" in script and 'id: "timeline"' in script
+    assert 'id="export-uav"' in page
 
 
 @pytest.mark.skipif(
@@ -382,10 +395,14 @@ def test_map_page_fleet_end_to_end(served_app, tmp_path):
             assert page.locator("#trips tr.uav-row").count() == 2
             assert page.locator("#trips tr.fleet-trip-row").count() == n_trips
 
-            # exports: GeoJSON for the fleet; .plan / .waypoints disabled, saying why
-            for fmt in ("plan", "wpl"):
-                button = page.locator(f'#downloads button[data-format="{fmt}"]')
-                assert button.is_disabled() and "fleet" in button.get_attribute("title")
+            # exports: GeoJSON for the fleet, .plan / .waypoints for the UAV chosen
+            page.select_option("#export-uav", "uav-2")
+            with page.expect_download() as download_info:
+                page.click('#downloads button[data-format="plan"]')
+            assert download_info.value.suggested_filename == "uav-2.plan"
+            plan_path = tmp_path / "uav-2.plan"
+            download_info.value.save_as(plan_path)
+            assert json.loads(plan_path.read_text())["fileType"] == "Plan"
             with page.expect_download() as download_info:
                 page.click('#downloads button[data-format="geojson"]')
             download = download_info.value
@@ -411,7 +428,7 @@ def test_map_page_fleet_end_to_end(served_app, tmp_path):
             assert refused.json()["error"] in page.inner_text("#status")
             assert page.locator("#map circle.task.bad").count() == 1
 
-            # the GeoJSON of an x/y fleet without `origin` is refused: the message in the status line
+            # the GeoJSON of an x/y fleet without `origin` is refused: the message under the buttons
             page.locator("#points tbody tr").nth(1).locator("input").nth(1).fill("100")
             page.locator("#points tbody tr").nth(1).locator("input").nth(1).dispatch_event("change")
             page.fill("#origin-lat", "")
@@ -421,8 +438,7 @@ def test_map_page_fleet_end_to_end(served_app, tmp_path):
             with page.expect_response(lambda r: "format=geojson" in r.url) as info:
                 page.click('#downloads button[data-format="geojson"]')
             assert info.value.status == 422
-            page.wait_for_selector("#status.error")
-            assert "origin" in page.inner_text("#status")
+            page.wait_for_function("document.getElementById('download-status').textContent.includes('origin')")
             assert not page_errors, page_errors
         finally:
             browser.close()

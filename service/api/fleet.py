@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import re
 from dataclasses import replace
 from typing import Any
 
@@ -29,6 +30,7 @@ from service.api.planning import PlannerState, request_budget, requested_budget_
 from service.api.schemas import LatLonChargingSite, LatLonPoint, LatLonStart, RouteRequest
 from service.api.settings import Settings
 from service.core.charging import ChargerParams
+from service.core.evaluate import InfeasibleRouteError
 from service.core.fleet import (
     ChargingSite,
     FleetError,
@@ -254,6 +256,53 @@ def uav_mission(
     }
     content, _ = render(fmt, body["fleet"][i], instance, own, places)
     return content
+
+
+def export_given_routes(
+    fmt: str, request: RouteRequest, routes, uav_id: str | None, max_points: int
+) -> tuple[bytes, str]:
+    """The map page's export of a fleet answer it shows (POST /web/export): `routes`, one per UAV
+    of `request.uavs` in order, checked by the core fleet evaluator as given (no new plan, so the
+    file matches the map), rendered as the fleet's GeoJSON or UAV `uav_id`'s plan / wpl; the bytes
+    and the file name. ApiError (422) for routes that break a rule, a bad `uav_id` or a missing
+    `origin`."""
+    if not isinstance(request.base, LatLonPoint) and request.origin is None:
+        raise ApiError(
+            422,
+            f"origin: a {fmt} export of an x/y request needs `origin`, the base station's WGS84 position",
+            "missing_origin",
+            "origin",
+        )
+    if fmt in MISSION_FORMATS:
+        uav_id = mission_uav(request, uav_id)
+    try:
+        fleet, frame = request_to_fleet(request, max_points)
+    except InstanceError as err:
+        raise fleet_error(err) from None
+    except (ValueError, ArithmeticError):
+        raise unusable_parameters(unusable_field(request)) from None
+    if not (
+        isinstance(routes, list)
+        and len(routes) == fleet.n_uavs
+        and all(isinstance(r, list) and r and all(type(i) is int for i in r) for r in routes)
+    ):
+        raise ApiError(
+            422,
+            f"`routes` must be {fleet.n_uavs} non-empty lists of integer indices, one per UAV",
+            "validation",
+            "routes",
+        )
+    try:
+        evaluation = evaluate_fleet(fleet, routes)
+    except InfeasibleRouteError as err:
+        raise ApiError(422, f"routes: {err}", "invalid_route", "routes") from None
+    plan = FleetPlan(routes, (evaluation.makespan_s,), "given", 0.0, 0.0, [], None)
+    body = fleet_body(fleet, frame, evaluation, plan)
+    if fmt in MISSION_FORMATS:
+        name = re.sub(r"[^A-Za-z0-9._-]", "_", uav_id) + (".plan" if fmt == "plan" else ".waypoints")
+        return _mission_bytes(fmt, fleet, frame, body, request, uav_id), name
+    collection = fleet_geojson(body, *_lat_lon(fleet, frame, request))
+    return json.dumps(collection, allow_nan=False, indent=2).encode("utf-8"), "fleet.geojson"
 
 
 def _mission_bytes(fmt, fleet, frame, body, request, uav_id) -> bytes:

@@ -3,7 +3,8 @@
 The page is self-contained (no CDN, no tile server): it posts to POST /route to solve, and
 downloads the GeoJSON / .plan / .waypoints files of the route it shows from POST /web/export,
 which re-evaluates that exact route (no new solve, so the files match the map) and renders it
-with service.formats. These endpoints serve the page only and stay out of the OpenAPI schema.
+with service.formats; for a fleet, the routes of every UAV (the fleet's GeoJSON, or one UAV's
+mission by `uav_id`). These endpoints serve the page only and stay out of the OpenAPI schema.
 """
 
 from __future__ import annotations
@@ -58,8 +59,10 @@ async def web_file(name: str) -> FileResponse:
     return FileResponse(path, media_type=MEDIA_TYPES[path.suffix])
 
 
-def export_sync(raw: bytes, fmt: str, max_points: int) -> tuple[bytes, str]:
-    """Parse {request, route, decoding?, model?}, evaluate the route as given, render it."""
+def export_sync(raw: bytes, fmt: str, max_points: int) -> tuple[bytes, str, str]:
+    """Parse {request, route, decoding?, model?}, evaluate the route as given, render it: the bytes,
+    media type and file name. A fleet request (`uavs`) comes with `routes` (one per UAV) and, for
+    plan and wpl, `uav_id` (`service.api.fleet.export_given_routes`)."""
     try:
         payload = json.loads(raw)
     except (ValueError, UnicodeDecodeError) as err:
@@ -68,9 +71,11 @@ def export_sync(raw: bytes, fmt: str, max_points: int) -> tuple[bytes, str]:
         raise ApiError(
             422, "the body must be an object with `request` (the POST /route body) and `route`", "validation"
         )
-    extra = set(payload) - {"request", "route", "decoding", "model"}
+    extra = set(payload) - {"request", "route", "routes", "uav_id", "decoding", "model"}
     if extra:
         raise ApiError(422, f"unknown fields: {sorted(extra)}", "validation", sorted(extra)[0])
+    if payload["request"].get("uavs") is not None:
+        return _export_fleet(payload, fmt, max_points)
     route = payload.get("route")
     if not (isinstance(route, list) and route and all(type(i) is int for i in route)):
         raise ApiError(422, "`route` must be a non-empty list of integer indices", "validation", "route")
@@ -104,7 +109,22 @@ def export_sync(raw: bytes, fmt: str, max_points: int) -> tuple[bytes, str]:
         ) from None
     if not isinstance(content, str):
         content = json.dumps(content, allow_nan=False, indent=2)
-    return content.encode("utf-8"), media_type
+    return content.encode("utf-8"), media_type, EXPORT_FILES[fmt]
+
+
+def _export_fleet(payload: dict, fmt: str, max_points: int) -> tuple[bytes, str, str]:
+    from service.api.fleet import export_given_routes
+    from service.formats import MEDIA_TYPES as FORMAT_MEDIA_TYPES
+
+    try:
+        request = RouteRequest.model_validate_json(json.dumps(payload["request"]))
+    except ValidationError as err:
+        raise from_validation_error(err, prefix=("request",)) from None
+    uav_id = payload.get("uav_id")
+    if uav_id is not None and not isinstance(uav_id, str):
+        raise ApiError(422, "`uav_id` must be a UAV's id (a string)", "validation", "uav_id")
+    content, name = export_given_routes(fmt, request, payload.get("routes"), uav_id, max_points)
+    return content, FORMAT_MEDIA_TYPES[fmt], name
 
 
 @router.post("/web/export")
@@ -123,6 +143,6 @@ async def export(
     raw = await request.body()
     if len(raw) > settings.max_body_bytes:
         raise too_large
-    content, media_type = await anyio.to_thread.run_sync(export_sync, raw, format, settings.max_points)
-    headers = {"Content-Disposition": f'attachment; filename="{EXPORT_FILES[format]}"'}
+    content, media_type, name = await anyio.to_thread.run_sync(export_sync, raw, format, settings.max_points)
+    headers = {"Content-Disposition": f'attachment; filename="{name}"'}
     return Response(content, media_type=media_type, headers=headers)

@@ -1,5 +1,5 @@
 // uav-route mission map: no external assets. Posts to POST /route, downloads from POST /web/export
-// (one UAV) or POST /route?format=geojson (a fleet: the same request, planned again by the server).
+// (the routes shown, re-checked and rendered: a fleet's GeoJSON, or one UAV's .plan / .waypoints).
 "use strict";
 
 const SVGNS = "http://www.w3.org/2000/svg";
@@ -10,9 +10,8 @@ const UAV_FIELDS = ["speed_mps", "battery_wh", "soc_min"];
 const CHARGER_FIELDS = ["tx_power_dbw", "tx_gain_dbi", "rx_gain_dbi", "frequency_hz", "rf_dc_efficiency",
                         "activation_power_dbw", "hover_height_m", "max_charge_power_w"];
 const EXPORT_NAMES = { geojson: "route.geojson", plan: "route.plan", wpl: "route.waypoints" };
-const FLEET_EXPORT_NAME = "fleet.geojson";
-const FLEET_NO_EXPORT = "not available for a fleet yet: QGroundControl files per UAV are still to come "
-  + "(POST /route answers 422 for this format with uavs); the GeoJSON export covers every UAV";
+const FLEET_EXPORT_NAMES = { geojson: () => "fleet.geojson",
+  plan: (uav) => `${uav}.plan`, wpl: (uav) => `${uav}.waypoints` };
 const TIMELINE_KINDS = ["flight", "charge", "wait"];
 
 const $ = (id) => document.getElementById(id);
@@ -262,14 +261,17 @@ async function solve() {
 
 async function download(format) {
   if (!state.result) return;
-  if (isFleet(state.result)) {
-    if (format === "geojson") downloadFleet();
-    return;
-  }
   const status = $("download-status");
   status.textContent = "";
-  const body = { request: state.solvedRequest, route: state.result.route,
-                 decoding: state.result.decoding, model: state.result.model };
+  // POST /web/export re-checks the routes shown and renders them (no new plan: the file matches the
+  // map); a fleet's GeoJSON covers every UAV, its .plan / .waypoints are the chosen UAV's mission.
+  const fleet = isFleet(state.result);
+  const uav = $("export-uav").value;
+  const body = fleet
+    ? { request: state.solvedRequest, routes: state.result.fleet.map((u) => u.route), uav_id: uav }
+    : { request: state.solvedRequest, route: state.result.route,
+        decoding: state.result.decoding, model: state.result.model };
+  const name = fleet ? FLEET_EXPORT_NAMES[format](uav) : EXPORT_NAMES[format];
   try {
     const response = await fetch(`/web/export?format=${format}`, {
       method: "POST", headers: authHeaders(), body: JSON.stringify(body) });
@@ -278,8 +280,8 @@ async function download(format) {
       return;
     }
     const blob = await response.blob();
-    saveBlob(blob, EXPORT_NAMES[format]);
-    status.textContent = `${EXPORT_NAMES[format]}: ${blob.size} bytes`;
+    saveBlob(blob, name);
+    status.textContent = `${name}: ${blob.size} bytes`;
   } catch (err) {
     status.textContent = `export failed: ${err.message}`;
   }
@@ -294,45 +296,6 @@ function saveBlob(blob, name) {
   link.click();
   link.remove();
   setTimeout(() => URL.revokeObjectURL(url), 1000);
-}
-
-async function downloadFleet() {
-  // POST /web/export renders one UAV's route; a fleet's GeoJSON comes from POST /route?format=geojson
-  // with the request that was solved: the server plans it again, so say whether the routes match the map.
-  const status = $("download-status");
-  status.textContent = "";
-  const button = document.querySelector('#downloads button[data-format="geojson"]');
-  button.disabled = true;
-  status.textContent = "planning the fleet again for its GeoJSON…";
-  try {
-    const response = await fetch("/route?format=geojson", {
-      method: "POST", headers: authHeaders(), body: JSON.stringify(state.solvedRequest) });
-    if (!response.ok) {
-      const { text } = await errorText(response);
-      status.textContent = "GeoJSON export refused";
-      setStatus(`GeoJSON export: ${text}`, "error");
-      return;
-    }
-    const text = await response.text();
-    let same = null;
-    try {
-      const doc = JSON.parse(text);
-      const routes = ((doc.fleet && doc.fleet.uavs) || []).map((u) => JSON.stringify(u.route));
-      same = routes.length === state.result.fleet.length
-        && state.result.fleet.every((u, k) => JSON.stringify(u.route) === routes[k]);
-    } catch (err) {
-      same = null;
-    }
-    const blob = new Blob([text], { type: response.headers.get("content-type") || "application/geo+json" });
-    saveBlob(blob, FLEET_EXPORT_NAME);
-    status.textContent = `${FLEET_EXPORT_NAME}: ${blob.size} bytes`
-      + (same === true ? " (planned again: the same routes as the map)"
-        : same === false ? " (planned again: routes differ from the map; press Solve to compare)" : "");
-  } catch (err) {
-    status.textContent = `export failed: ${err.message}`;
-  } finally {
-    button.disabled = !state.result;
-  }
 }
 
 function markStale() {
@@ -574,12 +537,14 @@ function fallbackNote(d) {
 }
 
 function setDownloads(fleet) {
-  document.querySelectorAll("#downloads button").forEach((b) => {
-    const unavailable = fleet && b.dataset.format !== "geojson";
-    b.disabled = unavailable;
-    if (unavailable) b.title = FLEET_NO_EXPORT;
-    else b.removeAttribute("title");
-  });
+  document.querySelectorAll("#downloads button").forEach((b) => { b.disabled = false; });
+  const pick = $("export-uav");
+  pick.replaceChildren(...(fleet ? state.result.fleet : []).map((u) => {
+    const option = document.createElement("option");
+    option.value = option.textContent = u.uav;
+    return option;
+  }));
+  pick.hidden = !fleet;
   const origin = state.solvedRequest.origin;
   $("download-status").textContent = state.mode === "xy" && !origin
     ? "set the base position (WGS84) to export geographic files" : "";
@@ -593,7 +558,8 @@ function clearResults() {
   $("trips").replaceChildren();
   $("timeline-wrap").replaceChildren();
   $("timeline-wrap").hidden = true;
-  document.querySelectorAll("#downloads button").forEach((b) => { b.disabled = true; b.removeAttribute("title"); });
+  document.querySelectorAll("#downloads button").forEach((b) => { b.disabled = true; });
+  $("export-uav").hidden = true;
 }
 
 function renderResults() {
