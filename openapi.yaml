@@ -594,6 +594,18 @@ components:
           description: this UAV's position now (the request's coordinate kind) and soc in (0, 1]; its
             route then begins at index -1. Without it the UAV is at the base, full
           title: Start
+        committed:
+          anyOf:
+          - items:
+              minimum: 1
+              type: integer
+            maxItems: 10000
+            type: array
+          - type: 'null'
+          default: null
+          description: 'with `start`: 1-based point indices this UAV flies next, in this order (PROBLEM.md
+            section 6); a point is committed by one UAV at most'
+          title: Committed
       required:
       - id
       title: FleetUavSpec

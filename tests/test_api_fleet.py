@@ -215,3 +215,19 @@ def test_uav_route_solve_answers_a_fleet(tmp_path):
     assert done.returncode == 2 and "uav_id" in done.stderr
     done = subprocess.run([*command, "--uav-id", "b"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and done.stdout.startswith("QGC WPL 110"), done.stderr
+
+
+def test_each_uav_flies_its_committed_points_first(client):
+    uavs = [
+        {"id": "a", **POWERS, "start": {"x": 1500.0, "y": 0.0, "soc": 0.7}, "committed": [2, 1]},
+        {"id": "b", **POWERS, "start": {"x": 500.0, "y": 0.0, "soc": 0.9}, "committed": [4]},
+    ]
+    r = client.post("/route", json=request(uavs=uavs))
+    assert r.status_code == 200, r.text
+    a, b = (entry["route"] for entry in r.json()["fleet"])
+    assert a[:3] == [-1, 2, 1] and b[:2] == [-1, 4]
+    r = client.post("/route", json=request(uavs=[uavs[0], {**uavs[1], "committed": [1]}]))
+    assert r.status_code == 422 and r.json()["field"] == "uavs[1].committed"
+    assert r.json()["details"][0]["uav_indices"] == [0, 1] and r.json()["point_indices"] == [1]
+    r = client.post("/route", json=request(uavs=[uavs[0], {"id": "b", "committed": [4]}]))
+    assert r.status_code == 422 and r.json()["field"] == "uavs[1].committed"  # without a start

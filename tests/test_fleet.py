@@ -262,3 +262,58 @@ def test_a_uav_waiting_for_the_pad_lands_waits_and_takes_off_in_its_mission():
     assert b[6][:2] == (93, pytest.approx(320.0))  # ... waits 320 s for the pad ...
     assert b[7] == (22, 0.0, hover_m)  # ... takes off to the hover height and charges 320 s
     assert b[8] == (19, pytest.approx(320.0), hover_m)
+
+
+def test_worked_example_with_committed_points():
+    """Section 7's committed-points vector: b at the base position, full, committed to 3 and 4."""
+    b_start = StartState.at(0.0, 0.0, 1.0, committed=(3, 4))
+    uavs = [FleetUav("a", EXAMPLE_UAV), FleetUav("b", EXAMPLE_UAV, b_start)]
+    fleet = FleetInstance.build((0, 0), EXAMPLE_POINTS, uavs, charger=EXAMPLE_CHARGER)
+    ev = evaluate_fleet(fleet, [EXAMPLE_ROUTES[0], [-1, 3, 4, 0, 7, 8, 0]])
+    assert ev.uavs[1].wait_s[0] == pytest.approx(320.0)
+    assert ev.makespan_s == pytest.approx(2240.0) and ev.total_time_s == pytest.approx(4160.0)
+    for broken in ([-1, 4, 3, 0, 7, 8, 0], [-1, 7, 8, 0, 3, 4, 0]):
+        with pytest.raises(InfeasibleRouteError, match="committed"):
+            evaluate_fleet(fleet, [EXAMPLE_ROUTES[0], broken])
+    both = [FleetUav("a", EXAMPLE_UAV, StartState.at(0.0, 0.0, 1.0, committed=(4,))), uavs[1]]
+    with pytest.raises(FleetError) as err:
+        FleetInstance.build((0, 0), EXAMPLE_POINTS, both, charger=EXAMPLE_CHARGER)
+    assert err.value.field == "uavs[1].committed" and err.value.uav_indices == [0, 1]
+    assert err.value.point_indices == [4]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_planner_flies_each_uavs_committed_points_first(seed):
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-5000, 5000, (30, 2))
+    points[[6, 2, 11]] = [(1800.0, 300.0), (2200.0, 800.0), (-1000.0, -1200.0)]  # near the starts
+    uavs = [
+        FleetUav("a", EXAMPLE_UAV, StartState.at(1500.0, 200.0, 0.6, committed=(7, 3))),
+        FleetUav("b", EXAMPLE_UAV),
+        FleetUav("c", EXAMPLE_UAV, StartState.at(-800.0, -900.0, 0.9, committed=(12,))),
+    ]
+    fleet = FleetInstance.build((0, 0), points, uavs, charger=EXAMPLE_CHARGER, pads=2)
+    for plan in (
+        plan_fleet(fleet, ClassicalPlanner(reason=None), PlanOptions(seed=seed), Budget.start(300)),
+        round_robin_plan(fleet, ClassicalPlanner(reason=None), PlanOptions(), Budget.start(300)),
+    ):
+        a, b, c = plan.routes
+        assert a[:3] == [-1, 7, 3] and c[:2] == [-1, 12] and b[0] == 0
+        assert evaluate_fleet(fleet, plan.routes).cost == pytest.approx(plan.cost, rel=1e-9)
+        served = sorted(p for r in plan.routes for p in r if p > 0)
+        assert served == list(range(1, 31))
+
+
+def test_bad_committed_points_name_the_uav_field():
+    start = StartState.at(1000.0, 0.0, 0.3, committed=(1,))  # (4000, 0) and home: beyond 0.1 of the battery
+    with pytest.raises(FleetError) as err:
+        FleetInstance.build(
+            (0, 0), EXAMPLE_POINTS, [FleetUav("a", EXAMPLE_UAV, start)], charger=EXAMPLE_CHARGER
+        )
+    assert err.value.field == "uavs[0].committed" and err.value.uav_indices == [0]
+    start = StartState.at(1000.0, 0.0, 0.9, committed=(9,))
+    with pytest.raises(FleetError) as err:
+        FleetInstance.build(
+            (0, 0), EXAMPLE_POINTS, [FleetUav("a", EXAMPLE_UAV, start)], charger=EXAMPLE_CHARGER
+        )
+    assert err.value.field == "uavs[0].committed" and err.value.point_indices == [9]

@@ -458,3 +458,13 @@ def test_worked_example_missions_charge_and_land_at_the_site_each_trip_ends_at()
     assert b[4] == (21, 0.0, lon_east, 0.0) and b[5][:2] == (93, pytest.approx(100.0))
     assert b[6] == (22, 0.0, lon_east, 3.0) and b[7] == (19, pytest.approx(340.0), lon_east, 3.0)
     assert base_hover != 3.0  # (east's own hover height, not the base's)
+
+
+def test_committed_points_with_sites_are_a_422_naming_the_uav(client):
+    uavs = [REQUEST["uavs"][0], {**REQUEST["uavs"][1], "committed": [1]}]
+    r = client.post("/route", json=request(uavs=uavs))
+    assert (
+        r.status_code == 422
+        and r.json()["field"] == "uavs[1].committed"
+        and "not supported" in r.json()["error"]
+    )

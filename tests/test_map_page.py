@@ -279,7 +279,9 @@ def test_fleet_answer_has_what_the_map_page_reads(client):
     assert collection["type"] == "FeatureCollection"
     assert [u["route"] for u in collection["fleet"]["uavs"]] == routes
     assert collection["fleet"]["makespan_s"] == pytest.approx(body["makespan_s"], rel=1e-12)
-    plan = client.post("/web/export?format=plan", json={"request": request, "routes": routes, "uav_id": "uav-2"})
+    plan = client.post(
+        "/web/export?format=plan", json={"request": request, "routes": routes, "uav_id": "uav-2"}
+    )
     assert plan.status_code == 200 and 'filename="uav-2.plan"' in plan.headers["content-disposition"]
     assert plan.json()["fileType"] == "Plan"
     # refusals carry the message the page shows in its status line
@@ -287,7 +289,9 @@ def test_fleet_answer_has_what_the_map_page_reads(client):
     assert unnamed.status_code == 422 and unnamed.json()["field"] == "uav_id"
     broken = client.post("/web/export?format=geojson", json={"request": request, "routes": routes[::-1][:1]})
     assert broken.status_code == 422 and broken.json()["field"] == "routes"
-    twice = client.post("/web/export?format=geojson", json={"request": request, "routes": [routes[0], routes[0]]})
+    twice = client.post(
+        "/web/export?format=geojson", json={"request": request, "routes": [routes[0], routes[0]]}
+    )
     assert twice.status_code == 422 and twice.json()["field"] == "routes"  # points served twice
     no_origin = {k: v for k, v in request.items() if k != "origin"}
     refused = client.post("/web/export?format=geojson", json={"request": no_origin, "routes": routes})
@@ -438,7 +442,9 @@ def test_map_page_fleet_end_to_end(served_app, tmp_path):
             with page.expect_response(lambda r: "format=geojson" in r.url) as info:
                 page.click('#downloads button[data-format="geojson"]')
             assert info.value.status == 422
-            page.wait_for_function("document.getElementById('download-status').textContent.includes('origin')")
+            page.wait_for_function(
+                "document.getElementById('download-status').textContent.includes('origin')"
+            )
             assert not page_errors, page_errors
         finally:
             browser.close()

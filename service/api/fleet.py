@@ -141,7 +141,7 @@ def _fleet_uav(i: int, spec, geographic: bool, lat_lon) -> FleetUav:
             position = wgs84_to_local_m(np.array([spec.start.lat]), np.array([spec.start.lon]), lat0, lon0)[0]
         else:
             position = np.array([spec.start.x, spec.start.y], dtype=np.float64)
-        start = StartState(position, spec.start.soc)
+        start = StartState(position, spec.start.soc, tuple(spec.committed or ()))
     return FleetUav(spec.id, params, start)
 
 

@@ -88,6 +88,19 @@ class FleetUavSpec(UavSpec):
         description="this UAV's position now (the request's coordinate kind) and soc in (0, 1]; its "
         "route then begins at index -1. Without it the UAV is at the base, full",
     )
+    committed: list[Annotated[int, Field(strict=True, ge=1)]] | None = Field(
+        default=None,
+        max_length=10000,
+        description="with `start`: 1-based point indices this UAV flies next, in this order (PROBLEM.md "
+        "section 6); a point is committed by one UAV at most",
+    )
+
+    @field_validator("committed")
+    @classmethod
+    def _committed_needs_a_start(cls, committed: list[int] | None, info: ValidationInfo) -> list[int] | None:
+        if committed and info.data.get("start") is None:
+            raise ValueError("committed points need this UAV's `start`: its position and charge now")
+        return committed
 
 
 class ChargerSpec(_Strict):

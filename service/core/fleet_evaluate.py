@@ -97,6 +97,11 @@ def _evaluate_uav(fleet: FleetInstance, i: int, route) -> RouteEvaluation:
     first = START_NODE if fleet.uavs[i].start is not None else 0
     if not r or r[0] != first or r[-1] != 0:
         raise InfeasibleRouteError([f"uavs[{i}]: the route must start at {first} and end at 0"])
+    committed = list(fleet.committed(i))
+    if committed and r[1 : 1 + len(committed)] != committed:
+        raise InfeasibleRouteError(
+            [f"uavs[{i}]: the route must fly its committed points {committed[:20]} first"]
+        )
     points = [x for x in r if x > 0]
     if not points:
         if r != ([0] if first == 0 else [START_NODE, 0]):

@@ -9,7 +9,7 @@ sites everything is exactly section 7.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -146,6 +146,7 @@ class FleetInstance:
                         site_indices=[k - 1] if k else None,
                     ) from None
             self._validate_start(i)
+        self._validate_committed_once()
         none = np.flatnonzero(~self.reach().any(axis=0)[1:]) + 1
         if len(none):
             idx = none.tolist()
@@ -181,6 +182,26 @@ class FleetInstance:
             if not np.all(np.isfinite(site.position_m)):
                 raise FleetError(where, "the position must be finite numbers", site_indices=[k])
 
+    def _validate_committed_once(self) -> None:
+        """No task point committed by two UAVs."""
+        owner: dict[int, int] = {}
+        for i, u in enumerate(self.uavs):
+            for p in u.start.committed if u.start is not None else ():
+                if p in owner:
+                    j = owner[p]
+                    raise FleetError(
+                        f"uavs[{i}].committed",
+                        f"task point {p} is committed by uavs[{j}] and uavs[{i}]: one UAV flies it",
+                        [p],
+                        uav_indices=[j, i],
+                    )
+                owner[p] = i
+
+    def committed(self, i: int) -> tuple[int, ...]:
+        """The task points UAV i is committed to fly next from its start (section 6), in order."""
+        start = self.uavs[i].start
+        return tuple(start.committed) if start is not None else ()
+
     def _validate_start(self, i: int) -> None:
         start = self.uavs[i].start
         if start is None:
@@ -191,7 +212,19 @@ class FleetInstance:
         if not 0.0 < start.soc <= 1.0:
             raise FleetError(f"{where}.soc", f"must be in (0, 1], got {start.soc!r}", uav_indices=[i])
         if start.committed:
-            raise FleetError(f"{where}", "committed points are not supported in a fleet", uav_indices=[i])
+            if self.sites:
+                raise FleetError(
+                    f"uavs[{i}].committed",
+                    "committed points with several charging sites (`chargers`) are not supported yet",
+                    uav_indices=[i],
+                )
+            try:  # section 6's rules on the UAV's own instance: indices, once each, reachable
+                self.uav_instance(i, range(1, self.n_points + 1))._validate_start()
+            except InstanceError as err:
+                field = "committed" if err.field == "committed" else err.field
+                raise FleetError(
+                    f"uavs[{i}].{field}", err.message, err.point_indices, uav_indices=[i]
+                ) from None
         home_m = float(np.hypot(*(start.position_m - self.coords_m[0])))
         range_m = self.energy(i).trip_range_m(start.soc)
         if self.sites:
@@ -304,17 +337,23 @@ class FleetInstance:
             out[i] = (2.0 * depot + self.hover_m(i)[:, None] <= limit) & self.reachable_sites(i)[None, :]
         return out
 
-    def uav_instance(self, i: int, points) -> Instance:
-        """UAV i's single-UAV instance over `points` (global 1-based indices, local order = given)."""
+    def uav_instance(self, i: int, points, with_start: bool = True) -> Instance:
+        """UAV i's single-UAV instance over `points` (global 1-based indices, local order = given):
+        with its start and committed points (in local indices), or at the base (`with_start` False)."""
         pts = np.asarray(list(points), dtype=np.int64)
         hover = None if self.hover_s is None else self.hover_s[pts]
+        start = self.uavs[i].start if with_start else None
+        if start is not None and start.committed:
+            local = {int(p): k + 1 for k, p in enumerate(pts)}
+            # a committed point not among `points` keeps its index (the validation names it)
+            start = replace(start, committed=tuple(local.get(p, p) for p in start.committed))
         return Instance(
             coords_m=self.coords_m[np.r_[0, pts]],
             uav=self.uavs[i].uav,
             charger=self.charger,
             recharge_after_last_trip=self.recharge_after_last_trip,
             hover_s=None if hover is None or not hover.any() else np.r_[0.0, hover],
-            start=self.uavs[i].start,
+            start=start,
         )
 
     def single(self) -> Instance:

@@ -76,6 +76,7 @@ class Scheduler:
         self.fleet = fleet
         self.t = Timings(fleet)
         self.has_start = [u.start is not None for u in fleet.uavs]
+        self.committed = [fleet.committed(u) for u in range(fleet.n_uavs)]  # each first trip's head
         self.task_hover_s = 0.0 if fleet.hover_s is None else float(fleet.hover_s.sum())
         self.evaluations = 0
 
@@ -140,11 +141,22 @@ class Scheduler:
 
     # ---------------------------------------------------------------------------- starts
 
-    def lpt(self, trips: list[tuple[int, ...]]) -> State:
+    def pinned(self, trips: list[tuple[int, ...]]) -> State:
+        """A state of `trips` (none assigned) with each committed UAV's first trip its committed points
+        alone (section 6: flown from its start, first)."""
         n_uavs = self.fleet.n_uavs
         state = State(list(trips), [[] for _ in range(n_uavs)], [None] * n_uavs)
+        for u, head in enumerate(self.committed):
+            if head:
+                state.trips.append(head)
+                state.first[u] = len(state.trips) - 1
+        return state
+
+    def lpt(self, trips: list[tuple[int, ...]]) -> State:
+        n_uavs = self.fleet.n_uavs
+        state = self.pinned(trips)
         load = [
-            self.t.get(u, (), True)[1] + self.t.get(u, (), True)[2] if self.has_start[u] else 0.0
+            sum(self.t.get(u, self.committed[u], True)[1:]) if self.has_start[u] else 0.0
             for u in range(n_uavs)
         ]
         ref = [
@@ -163,7 +175,7 @@ class Scheduler:
 
     def round_robin(self, trips: list[tuple[int, ...]]) -> State:
         n_uavs = self.fleet.n_uavs
-        state = State(list(trips), [[] for _ in range(n_uavs)], [None] * n_uavs)
+        state = self.pinned(trips)
         u = 0
         for k, trip in enumerate(trips):
             for step in range(n_uavs):
@@ -190,7 +202,7 @@ def dealt_routes(scheduler: Scheduler, trips) -> list[list[int]]:
     state = scheduler.round_robin(list(trips))
     routes = []
     for u in range(scheduler.fleet.n_uavs):
-        route = [START_NODE, 0] if scheduler.has_start[u] else [0]
+        route = [START_NODE, *scheduler.committed[u], 0] if scheduler.has_start[u] else [0]
         for k in state.assign[u]:
             route.extend(state.trips[k])
             route.append(0)

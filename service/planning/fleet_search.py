@@ -10,7 +10,6 @@ one finishing last) first; then kicks (random trip moves) and search again, keep
 
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import numpy as np
@@ -183,9 +182,7 @@ class LocalSearch(Scheduler):
                 trip = s.trips[k]
                 if len(trip) < 3 or (u, trip) in optimal:
                     continue
-                instance = self.fleet.uav_instance(u, trip)
-                if instance.start is not None:
-                    instance = dataclasses.replace(instance, start=None)
+                instance = self.fleet.uav_instance(u, trip, with_start=False)
                 found = local_search(instance, [list(range(1, len(trip) + 1))])
                 shorter = tuple(self.t.orient([trip[i - 1] for t in found for i in t]))
                 optimal.add((u, trip))
@@ -197,26 +194,42 @@ class LocalSearch(Scheduler):
                 yield t
 
     def _starts(self, s, order):
+        """A UAV with a start flies another trip straight from it (after its committed points, which
+        stay first), the trip it flew from there going back to the base's; or flies home from its
+        start (after its committed points) and that trip from the base."""
         for u in order:
             if not self.has_start[u]:
                 continue
+            head = self.committed[u]
             current = s.first[u]
+            tail = s.trips[current][len(head) :] if current is not None else ()
             for v in order:
                 for pos, k in enumerate(s.assign[v]):
                     for trip in (s.trips[k], s.trips[k][::-1]):
-                        if not self.can(u, trip, True):
+                        flown = head + tuple(trip)
+                        if not self.can(u, flown, True):
                             continue
                         t = s.copy()
                         t.assign[v].pop(pos)
-                        if current is not None:
-                            t.trips[current] = tuple(self.t.orient(list(t.trips[current])))
-                            t.assign[u].append(current)
-                        t.trips[k] = trip
+                        t.trips[k] = flown
                         t.first[u] = k
+                        if tail:
+                            self._back_to_base(t, u, current, tail)
+                        elif current is not None:
+                            t.trips[current] = ()
                         yield t
-            if current is not None:
+            if tail:
                 t = s.copy()
-                t.trips[current] = tuple(self.t.orient(list(t.trips[current])))
-                t.first[u] = None
-                t.assign[u].append(current)
+                if head:
+                    t.trips[current] = head
+                    t.trips.append(())
+                    self._back_to_base(t, u, len(t.trips) - 1, tail)
+                else:
+                    t.first[u] = None
+                    self._back_to_base(t, u, current, tail)
                 yield t
+
+    def _back_to_base(self, t, u: int, k: int, points) -> None:
+        """Trip k becomes `points` flown from the base by UAV u."""
+        t.trips[k] = tuple(self.t.orient(list(points)))
+        t.assign[u].append(k)

@@ -27,7 +27,8 @@ def type_key(uav) -> tuple:
 def plan_trips(
     fleet: FleetInstance, planner: Planner, options: PlanOptions, budget: Budget
 ) -> list[list[int]]:
-    """Trips (global point indices, each flown in the listed direction) covering every point once."""
+    """Trips (global point indices, each flown in the listed direction) covering every point once,
+    but the UAVs' committed points (flown first from their starts)."""
     reach = fleet.reach()
     types: dict[tuple, int] = {}
     for i, u in enumerate(fleet.uavs):
@@ -35,6 +36,7 @@ def plan_trips(
     order = sorted(types.values(), key=lambda i: fleet.energy(i).max_trip_distance_m)
     left = np.ones(fleet.n_points + 1, dtype=bool)
     left[0] = False
+    left[[p for u in range(fleet.n_uavs) for p in fleet.committed(u)]] = False  # flown first from starts
     tiers = []
     for i in order:
         mine = np.flatnonzero(left & reach[i])
@@ -42,7 +44,7 @@ def plan_trips(
             tiers.append((i, mine))
             left[mine] = False
     trips: list[list[int]] = []
-    total = fleet.n_points
+    total = sum(len(points) for _, points in tiers)
     for k, (i, points) in enumerate(tiers):
         share = len(points) / max(1, total)
         total -= len(points)
@@ -55,15 +57,7 @@ def plan_trips(
 
 
 def _tier_instance(fleet: FleetInstance, i: int, points) -> Instance:
-    instance = fleet.uav_instance(i, points)
-    instance = Instance(
-        instance.coords_m,
-        instance.uav,
-        instance.charger,
-        instance.recharge_after_last_trip,
-        instance.hover_s,
-        None,
-    )
+    instance = fleet.uav_instance(i, points, with_start=False)
     instance.validate()
     return instance
 
