@@ -317,3 +317,17 @@ def test_bad_committed_points_name_the_uav_field():
             (0, 0), EXAMPLE_POINTS, [FleetUav("a", EXAMPLE_UAV, start)], charger=EXAMPLE_CHARGER
         )
     assert err.value.field == "uavs[0].committed" and err.value.point_indices == [9]
+
+
+def test_sweep_trips_keep_each_sector_apart_and_cover_every_point_once():
+    from service.planning.fleet_trips import sweep_trips
+
+    centres = 2000.0 * np.array([(1, 1), (-1, 1), (-1, -1), (1, -1)]) / np.sqrt(2)  # one per quadrant
+    points = [tuple(c + d) for c in centres for d in ((0, 0), (80, 40), (40, 80))]
+    uavs = [FleetUav(f"u{i}", EXAMPLE_UAV) for i in range(4)]
+    fleet = FleetInstance.build((0, 0), points, uavs, charger=EXAMPLE_CHARGER)
+    trips = sweep_trips(fleet, 4, 0.0)
+    assert sorted(p for t in trips for p in t) == list(range(1, 13))
+    assert sorted(sorted({(p - 1) // 3 for p in t}) for t in trips) == [[0], [1], [2], [3]]
+    whole = sweep_trips(fleet, 1, 0.0)  # one sector: the points as one UAV would fly them
+    assert len(whole) < 4 and sorted(p for t in whole for p in t) == list(range(1, 13))

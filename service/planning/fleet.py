@@ -5,14 +5,19 @@
    every point it can serve, the next type the points only it (or longer-range types) can serve...
    so every trip fits at least one UAV; a trip goes only to UAVs whose range it fits.
 2. Schedule: longest-processing-time list scheduling (each trip, longest first, to the UAV whose
-   finish would be earliest), and round-robin as a second start; the pads are simulated first
-   come, first served (`service.core.fleet.simulate_pads`), each UAV flies its longest-recharge
-   trip last (that recharge is free).
-3. Local search to the deadline: move a trip to another UAV, swap two trips, split a trip in two
-   for an idle UAV, and fly a trip straight from a UAV's start; first improvement, critical UAV
-   (the one finishing last) first; then kicks (random trip moves) and search again, keeping the
-   best (iterated local search, seeded by `options.seed`). The objective is the fleet's (makespan, flight time) or
-   (total time, makespan).
+   finish would be earliest), and round-robin as a second start; more starts while the budget
+   allows: Clarke-Wright trips with capped ranges (the even share of the trips' length among the
+   UAVs, 0.5 and 0.7 of the range) and sweep trips (one angular sector per UAV), each scheduled
+   longest first. The pads are simulated first come, first served
+   (`service.core.fleet.simulate_pads`), each UAV flies its longest-recharge trip last (that
+   recharge is free).
+3. Local search to the deadline (`fleet_search`) from the best start, or with 0.1 s or more to go
+   from the best two starts of different kinds, half the time each: move a trip to another UAV,
+   swap two trips, split a trip in two for an idle UAV, move a point between trips, merge two
+   trips, fly a trip straight from a UAV's start, shorten a trip's order; first improvement,
+   critical UAV (the one finishing last) first; then kicks (random trip moves) and search again,
+   keeping the best (iterated local search, seeded by `options.seed`). The objective is the
+   fleet's (makespan, flight time) or (total time, makespan).
 
 `round_robin_plan` is the naive baseline: one route, its trips dealt out in turn.
 
@@ -34,10 +39,10 @@ import numpy as np
 from service.core.fleet import FleetInstance, evaluate_fleet
 from service.core.instance import InstanceError
 from service.planning.classical import ClassicalPlanner
-from service.planning.fleet_schedule import Scheduler, State, dealt_routes
+from service.planning.fleet_schedule import Scheduler, State, better, dealt_routes
 from service.planning.fleet_search import LocalSearch
 from service.planning.fleet_sites import SiteSearch, plan_fleet_sites, plan_site_trips
-from service.planning.fleet_trips import capped_fleet, plan_trips, type_key
+from service.planning.fleet_trips import capped_fleet, plan_trips, sweep_trips, type_key
 from service.planning.options import PlanOptions
 from service.planning.planner import Planner
 from service.planning.result import Stage
@@ -49,6 +54,8 @@ CAP_FACTORS = (0.5, 0.7)  # trip ranges of the extra Clarke-Wright trip sets (fl
 EVEN_CAPS, EVEN_CAP_STEP = 4, 1.5  # extra trip ranges below CAP_FACTORS: even_cap_factor x 1.5^k
 CAP_MIN_LEFT_S = 0.02  # the budget left over two expected runs to try one (the search's share)
 CAP_SAFETY = 4.0  # the timing model's Clarke-Wright estimate times this (measured 3-4x under load)
+SWEEP_OFFSETS = (0.0, 0.5)  # sweep starts, as fractions of one sector's angle
+TWO_STARTS_MIN_S = 0.1  # search time from which the best two starts of different kinds are searched
 TRIP_SHARE = (0.8, 0.6)  # of the budget for the planner's trips (2 UAVs, more); the rest schedules, searches
 SEARCH_RESERVE_S = 0.002  # kept after the search for building the routes and their final check
 UNBOUNDED_SEARCH_S = 10.0  # the search's time without a deadline
@@ -124,6 +131,50 @@ def _capped_candidates(
     return out
 
 
+def _sweep_candidates(fleet: FleetInstance, scheduler: Scheduler, budget: Budget) -> list[tuple[str, State]]:
+    """LPT schedules of sweep trips (`fleet_trips.sweep_trips`: one sector per UAV, at `SWEEP_OFFSETS`
+    of a sector's angle), while the budget leaves time for the search."""
+    if fleet.n_uavs < 2:
+        return []
+    out = []
+    c0, c1 = TIMING.cost_model_defaults.clarke_wright_ms
+    expected_s = 2.0 * CAP_SAFETY * (c0 + c1 * fleet.n_points) / 1000.0  # Clarke-Wright and local search
+    for shift in SWEEP_OFFSETS:
+        t0 = time.perf_counter()
+        if not budget.unbounded and budget.left_s() < 2.0 * expected_s + CAP_MIN_LEFT_S:
+            break
+        trips = sweep_trips(fleet, fleet.n_uavs, shift * 2.0 * np.pi / fleet.n_uavs)
+        oriented = [tuple(scheduler.t.orient(t)) for t in trips]
+        if all(any(scheduler.can(u, t) for u in range(fleet.n_uavs)) for t in oriented):
+            out.append((f"sweep{shift:g}", scheduler.lpt(oriented)))
+        expected_s = max(expected_s, time.perf_counter() - t0)
+    return out
+
+
+def _search(scheduler: LocalSearch, ranked: list[tuple], deadline: float, seed: int) -> tuple[str, State]:
+    """The iterated search from the best start, or, with `TWO_STARTS_MIN_S` or more to go, from the
+    best two starts of different kinds with half the time each; the better end and its start's name."""
+    rng = np.random.default_rng(seed)
+    firsts = [ranked[0]]
+    other = next(
+        (c for c in ranked[1:] if c[1].rstrip("0123456789.") != ranked[0][1].rstrip("0123456789.")), None
+    )
+    if other is not None and deadline - time.perf_counter() >= TWO_STARTS_MIN_S:
+        firsts.append(other)
+    ends = []
+    for k, (_, name, state) in enumerate(firsts):
+        share = (
+            deadline if k + 1 == len(firsts) else time.perf_counter() + (deadline - time.perf_counter()) / 2
+        )
+        found = scheduler.iterated_search(state, share, rng)
+        ends.append((scheduler.key(found), name, found))
+    key, name, found = ends[0]
+    for other_key, other_name, other_found in ends[1:]:
+        if better(other_key, key):
+            key, name, found = other_key, other_name, other_found
+    return name, found
+
+
 def plan_fleet(
     fleet: FleetInstance, planner: Planner, options: PlanOptions, budget: Budget, search: bool = True
 ) -> FleetPlan:
@@ -155,8 +206,9 @@ def plan_fleet(
     t0 = time.perf_counter()
     candidates = [("lpt", scheduler.lpt(oriented)), ("round-robin", scheduler.round_robin(oriented))]
     candidates += _capped_candidates(fleet, scheduler, budget, oriented)
-    scored = [(scheduler.cost(s)[0], name, s) for name, s in candidates]
-    cost, name, state = min(scored, key=lambda x: x[0])
+    candidates += _sweep_candidates(fleet, scheduler, budget)
+    ranked = sorted(((scheduler.cost(s)[0], name, s) for name, s in candidates), key=lambda x: x[0])
+    cost, name, state = ranked[0]
     stages = [Stage("trips", trips_ms, float(cost[0])), _stage(name, t0, cost)]
     strategy = f"trips+{name}"
     t_eval = time.perf_counter()
@@ -167,10 +219,10 @@ def plan_fleet(
         t0 = time.perf_counter()
         deadline = budget.deadline if not budget.unbounded else time.perf_counter() + UNBOUNDED_SEARCH_S
         deadline -= 1.5 * t_eval + SEARCH_RESERVE_S  # the final check below
-        state = scheduler.iterated_search(state, deadline, np.random.default_rng(options.seed))
+        name, state = _search(scheduler, ranked, deadline, options.seed)
         cost = scheduler.cost(state)[0]
         stages.append(_stage("search", t0, cost))
-        strategy += "+search"
+        strategy = f"trips+{name}+search"
     routes = scheduler.routes(state)
     evaluation = evaluate_fleet(fleet, routes)  # raises on any broken rule: never expected
     if naive_cost < evaluation.cost:  # the trips dealt in turn, each UAV in the order dealt

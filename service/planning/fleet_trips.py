@@ -29,6 +29,49 @@ def plan_trips(
 ) -> list[list[int]]:
     """Trips (global point indices, each flown in the listed direction) covering every point once,
     but the UAVs' committed points (flown first from their starts)."""
+    tiers = _tiers(fleet)
+    trips: list[list[int]] = []
+    total = sum(len(points) for _, points in tiers)
+    for k, (i, points) in enumerate(tiers):
+        share = len(points) / max(1, total)
+        total -= len(points)
+        sub = budget.split(min(1.0, max(share, 1e-3))) if k + 1 < len(tiers) else budget
+        instance = _tier_instance(fleet, i, points)
+        result = planner.plan(instance, options, sub)
+        for trip in route_to_trips(result.route):
+            trips.append([int(points[p - 1]) for p in trip])
+    return trips
+
+
+def sweep_trips(fleet: FleetInstance, sectors: int, offset_rad: float) -> list[list[int]]:
+    """Trips from an angular sweep around the base: the points the shortest-range UAV type serves
+    split into `sectors` sectors of equal point counts (the first starting at `offset_rad`), each
+    planned by Clarke-Wright and our local search as one UAV of that type would; the points only
+    longer-range types serve planned in their tiers as `plan_trips` does, by Clarke-Wright. The
+    trips (global point indices) cover every point but the committed ones once."""
+    from service.solvers.clarke_wright import clarke_wright_trips
+    from service.solvers.local_search import local_search
+
+    tiers = _tiers(fleet)
+    trips: list[list[int]] = []
+    for k, (i, points) in enumerate(tiers):
+        groups = [points]
+        if k == 0:
+            rel = fleet.coords_m[points] - fleet.coords_m[0]
+            angle = (np.arctan2(rel[:, 1], rel[:, 0]) - offset_rad) % (2.0 * np.pi)
+            groups = [points[g] for g in np.array_split(np.argsort(angle, kind="stable"), sectors) if len(g)]
+        for group in groups:
+            instance = _tier_instance(fleet, i, group)
+            found = clarke_wright_trips(instance)
+            if k == 0:
+                found = local_search(instance, found)
+            trips += [[int(group[p - 1]) for p in trip] for trip in found]
+    return trips
+
+
+def _tiers(fleet: FleetInstance) -> list[tuple[int, np.ndarray]]:
+    """(UAV index of a type, its points): the shortest-range type every point it can serve, the next
+    type the points only it (or longer-range types) can serve...; committed points left out."""
     reach = fleet.reach()
     types: dict[tuple, int] = {}
     for i, u in enumerate(fleet.uavs):
@@ -43,17 +86,7 @@ def plan_trips(
         if len(mine):
             tiers.append((i, mine))
             left[mine] = False
-    trips: list[list[int]] = []
-    total = sum(len(points) for _, points in tiers)
-    for k, (i, points) in enumerate(tiers):
-        share = len(points) / max(1, total)
-        total -= len(points)
-        sub = budget.split(min(1.0, max(share, 1e-3))) if k + 1 < len(tiers) else budget
-        instance = _tier_instance(fleet, i, points)
-        result = planner.plan(instance, options, sub)
-        for trip in route_to_trips(result.route):
-            trips.append([int(points[p - 1]) for p in trip])
-    return trips
+    return tiers
 
 
 def _tier_instance(fleet: FleetInstance, i: int, points) -> Instance:
