@@ -171,6 +171,10 @@ class LocalSearch(Scheduler):
                         t.assign[u] = [k for k in t.assign[u] if k != ids[j]]
                         yield t
 
+    def trip_instance(self, u: int, trip: tuple[int, ...]):
+        """UAV u's single-UAV instance of one trip's points from the base (local order = the trip's)."""
+        return self.fleet.uav_instance(u, trip, with_start=False)
+
     def _reorders(self, s, order):
         """One base trip flown in a shorter order (`service.solvers.local_search` on that UAV's
         instance of the trip), critical UAV first; trips found locally optimal are remembered."""
@@ -182,7 +186,7 @@ class LocalSearch(Scheduler):
                 trip = s.trips[k]
                 if len(trip) < 3 or (u, trip) in optimal:
                     continue
-                instance = self.fleet.uav_instance(u, trip, with_start=False)
+                instance = self.trip_instance(u, trip)
                 found = local_search(instance, [list(range(1, len(trip) + 1))])
                 shorter = tuple(self.t.orient([trip[i - 1] for t in found for i in t]))
                 optimal.add((u, trip))

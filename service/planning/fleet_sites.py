@@ -256,6 +256,14 @@ class SiteSearch(LocalSearch):
     def can(self, u: int, trip, from_start=False) -> bool:
         return self.t.get(u, tuple(trip), from_start)[0]
 
+    def trip_instance(self, u: int, trip: tuple[int, ...]):
+        """UAV u's single-UAV instance of one trip's points from its home site (the site its quickest
+        round trip uses), with that site's charger."""
+        k = max(0, self.t.home(u, trip))
+        base = self.fleet.uav_instance(u, trip, with_start=False)
+        coords = np.vstack([self.t.site_xy[k][None, :], base.coords_m[1:]])
+        return dataclasses.replace(base, coords_m=coords, charger=self.fleet.site_charger(k))
+
     def _insert_at(self, trip: tuple[int, ...], point: int) -> int:
         xy, k = self.t.xy, max(0, self.t.home(0, trip)) if trip else 0
         site = self.t.site_xy[k]
