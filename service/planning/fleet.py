@@ -56,6 +56,7 @@ CAP_MIN_LEFT_S = 0.02  # the budget left over two expected runs to try one (the 
 CAP_SAFETY = 4.0  # the timing model's Clarke-Wright estimate times this (measured 3-4x under load)
 SWEEP_OFFSETS = (0.0, 0.5)  # sweep starts, as fractions of one sector's angle
 TWO_STARTS_MIN_S = 0.1  # search time from which the best two starts of different kinds are searched
+TWO_STARTS_TRIPS_PER_UAV = 2  # ... when the best start has at most this many trips per UAV
 TRIP_SHARE = (0.8, 0.6)  # of the budget for the planner's trips (2 UAVs, more); the rest schedules, searches
 SEARCH_RESERVE_S = 0.002  # kept after the search for building the routes and their final check
 UNBOUNDED_SEARCH_S = 10.0  # the search's time without a deadline
@@ -152,14 +153,17 @@ def _sweep_candidates(fleet: FleetInstance, scheduler: Scheduler, budget: Budget
 
 
 def _search(scheduler: LocalSearch, ranked: list[tuple], deadline: float, seed: int) -> tuple[str, State]:
-    """The iterated search from the best start, or, with `TWO_STARTS_MIN_S` or more to go, from the
-    best two starts of different kinds with half the time each; the better end and its start's name."""
+    """The iterated search from the best start, or, with `TWO_STARTS_MIN_S` or more to go and at most
+    `TWO_STARTS_TRIPS_PER_UAV` trips per UAV in it, from the best two starts of different kinds with
+    half the time each (with many trips per UAV the search gains with time; with few, the start's
+    partition of the points decides); the better end and its start's name."""
     rng = np.random.default_rng(seed)
     firsts = [ranked[0]]
-    other = next(
-        (c for c in ranked[1:] if c[1].rstrip("0123456789.") != ranked[0][1].rstrip("0123456789.")), None
-    )
-    if other is not None and deadline - time.perf_counter() >= TWO_STARTS_MIN_S:
+    kind = ranked[0][1].rstrip("0123456789.")
+    other = next((c for c in ranked[1:] if c[1].rstrip("0123456789.") != kind), None)
+    flown = sum(1 for trip in ranked[0][2].trips if trip)
+    few = flown <= TWO_STARTS_TRIPS_PER_UAV * scheduler.fleet.n_uavs  # the UAVs' partition is the question
+    if other is not None and few and deadline - time.perf_counter() >= TWO_STARTS_MIN_S:
         firsts.append(other)
     ends = []
     for k, (_, name, state) in enumerate(firsts):

@@ -16,6 +16,8 @@ import numpy as np
 
 from service.planning.fleet_schedule import Scheduler, State, better
 
+POINT_KICK_SHARE = 0.5  # of the kicks while the critical UAV flies one trip: its points moved
+
 
 class LocalSearch(Scheduler):
     """A `Scheduler` with the search to a deadline."""
@@ -58,6 +60,13 @@ class LocalSearch(Scheduler):
             t = best_s.copy()
             _, finish = self.cost(t)
             critical = max(range(n_uavs), key=lambda u: finish[u])
+            single = len(t.assign[critical]) <= 1  # trip kicks cannot shorten a UAV's only trip
+            if single and rng.random() < POINT_KICK_SHARE and self._point_kick(t, critical, rng):
+                t = self.search(t, deadline)
+                c = self.key(t)
+                if better(c, best_c):
+                    best_s, best_c = t, c
+                continue
             for _ in range(int(rng.integers(1, 3))):
                 src = critical if rng.random() < 0.7 else int(rng.integers(n_uavs))
                 if not t.assign[src]:
@@ -73,6 +82,39 @@ class LocalSearch(Scheduler):
             if better(c, best_c):
                 best_s, best_c = t, c
         return best_s
+
+    def _point_kick(self, t: State, critical: int, rng: np.random.Generator) -> bool:
+        """Move 2-4 random points of the critical UAV's trips, each to its cheapest place in another
+        UAV's trip that can take it; whether any moved."""
+        moved = False
+        for _ in range(int(rng.integers(2, 5))):
+            mine = [k for k in t.assign[critical] if len(t.trips[k]) >= 2]
+            if not mine:
+                break
+            k = mine[int(rng.integers(len(mine)))]
+            trip = t.trips[k]
+            idx = int(rng.integers(len(trip)))
+            point = trip[idx]
+            best = None
+            for b in range(self.fleet.n_uavs):
+                if b == critical:
+                    continue
+                for kb in t.assign[b]:
+                    target = t.trips[kb]
+                    pos = self._insert_at(target, point)
+                    grown = tuple(self.t.orient([*target[:pos], point, *target[pos:]]))
+                    if not self.can(b, grown):
+                        continue
+                    extra = self.t.path_m(self.t.xy[0], grown)[0] - self.t.path_m(self.t.xy[0], target)[0]
+                    if best is None or extra < best[0]:
+                        best = (extra, kb, grown)
+            if best is None:
+                continue
+            _, kb, grown = best
+            t.trips[k] = tuple(self.t.orient(list(trip[:idx] + trip[idx + 1 :])))
+            t.trips[kb] = grown
+            moved = True
+        return moved
 
     def _first_improvement(self, candidates, best, deadline):
         """(state, key) of the first candidate better than `best`, or None (none, or the deadline)."""
