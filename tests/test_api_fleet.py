@@ -212,7 +212,7 @@ def test_uav_route_solve_answers_a_fleet(tmp_path):
     path.write_text(json.dumps(request(origin={"lat": 48.137, "lon": 11.575})))
     command = [sys.executable, "-m", "service.cli", "solve", str(path), "--solver", "cw", "--format", "wpl"]
     done = subprocess.run(command, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 2 and "uav_id" in done.stderr
+    assert done.returncode == 2 and "--uav-id is needed (one of a, b)" in done.stderr
     done = subprocess.run([*command, "--uav-id", "b"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and done.stdout.startswith("QGC WPL 110"), done.stderr
 

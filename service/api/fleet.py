@@ -511,7 +511,7 @@ def fleet_export(fmt: str, request: RouteRequest, body: dict[str, Any], uav_id: 
     if fmt in MISSION_FORMATS:
         try:
             uav_id = mission_uav(request, uav_id)
-        except ApiError as err:
-            raise ValueError(err.error) from None
+        except ApiError as err:  # the command line's name for the field
+            raise ValueError(err.error.replace("uav_id", "--uav-id")) from None
         return uav_mission(fmt, fleet, frame, body, request, uav_id)
     return fleet_geojson(body, *_lat_lon(fleet, frame, request))
