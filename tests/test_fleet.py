@@ -228,24 +228,12 @@ def test_more_uavs_than_full_range_trips_fly_one_cluster_each():
 def test_a_uav_waiting_for_the_pad_lands_waits_and_takes_off_in_its_mission():
     """Section 7's worked example as QGroundControl missions: b returns with a at 800 s, lands and
     waits 320 s for a's charge, takes off to the hover height and charges 320 s; a charges at once."""
-    from service.api.fleet import fleet_body, uav_mission
-    from service.api.schemas import RouteRequest
-    from service.planning.fleet import FleetPlan
-    from service.planning.frame import GeoFrame
+    from fleet_support import given_answer
+
+    from service.api.fleet import uav_mission
 
     fleet = example_fleet()
-    evaluation = evaluate_fleet(fleet, EXAMPLE_ROUTES)
-    plan = FleetPlan(EXAMPLE_ROUTES, (evaluation.makespan_s,), "given", 0.0, 0.0, [], None)
-    frame = GeoFrame([None] * 8, origin_deg=(48.137, 11.575))
-    body = fleet_body(fleet, frame, evaluation, plan)
-    request = RouteRequest.model_validate(
-        {
-            "base": {"x": 0, "y": 0},
-            "points": [{"x": x, "y": y} for x, y in EXAMPLE_POINTS],
-            "uavs": [{"id": "a"}, {"id": "b"}],
-            "origin": {"lat": 48.137, "lon": 11.575},
-        }
-    )
+    body, frame, request = given_answer(fleet, EXAMPLE_ROUTES, EXAMPLE_POINTS)
 
     def items(uav):
         mission = uav_mission("plan", fleet, frame, body, request, uav)["mission"]["items"]

@@ -422,26 +422,13 @@ def test_a_fleet_of_one_with_sites(recharge_after_last_trip):
 def test_worked_example_missions_charge_and_land_at_the_site_each_trip_ends_at():
     """Section 8's worked example as QGroundControl missions: a charges 200 s over east and ends
     there (NAV_LAND, not RTL home); b lands at east, waits 100 s, charges 340 s, flies home (RTL)."""
-    from service.api.fleet import fleet_body, uav_mission
-    from service.api.schemas import RouteRequest
-    from service.planning.fleet import FleetPlan
-    from service.planning.frame import GeoFrame
+    from fleet_support import given_answer
 
-    high = dataclasses.replace(CHARGER, hover_height_m=3.0)
-    fleet = east(charger=high)
-    evaluation = evaluate_fleet(fleet, ROUTES)
-    plan = FleetPlan(ROUTES, (evaluation.makespan_s,), "given", 0.0, 0.0, [], None)
-    frame = GeoFrame([None] * 5, origin_deg=(48.137, 11.575))
-    body = fleet_body(fleet, frame, evaluation, plan)
-    request = RouteRequest.model_validate(
-        {
-            "base": {"x": 0, "y": 0},
-            "points": [{"x": x, "y": y} for x, y in POINTS],
-            "uavs": [{"id": "a"}, {"id": "b"}],
-            "chargers": [{"id": "east", "x": 6000.0, "y": 0.0, "hover_height_m": 3.0}],
-            "origin": {"lat": 48.137, "lon": 11.575},
-        }
-    )
+    from service.api.fleet import uav_mission
+
+    fleet = east(charger=dataclasses.replace(CHARGER, hover_height_m=3.0))
+    sites = [{"id": "east", "x": 6000.0, "y": 0.0, "hover_height_m": 3.0}]
+    body, frame, request = given_answer(fleet, ROUTES, POINTS, chargers=sites)
 
     def items(uav):
         mission = uav_mission("plan", fleet, frame, body, request, uav)["mission"]["items"]

@@ -101,9 +101,8 @@ class LocalSearch(Scheduler):
                     continue
                 for kb in t.assign[b]:
                     target = t.trips[kb]
-                    pos = self._insert_at(target, point)
-                    grown = tuple(self.t.orient([*target[:pos], point, *target[pos:]]))
-                    if not self.can(b, grown):
+                    grown = self._grown(b, target, point)
+                    if grown is None:
                         continue
                     extra = self.t.path_m(self.t.xy[0], grown)[0] - self.t.path_m(self.t.xy[0], target)[0]
                     if best is None or extra < best[0]:
@@ -159,6 +158,12 @@ class LocalSearch(Scheduler):
         delta = np.hypot(*(a - p).T) + np.hypot(*(b - p).T) - np.hypot(*(a - b).T)
         return int(np.argmin(delta))
 
+    def _grown(self, u: int, trip: tuple[int, ...], point: int) -> tuple[int, ...] | None:
+        """`trip` with `point` at its cheapest position, oriented; None when UAV u cannot fly it."""
+        pos = self._insert_at(trip, point)
+        grown = tuple(self.t.orient([*trip[:pos], point, *trip[pos:]]))
+        return grown if self.can(u, grown) else None
+
     def _points(self, s, order):
         """Move one point of the critical UAV's trips into another UAV's trip (cheapest position)."""
         a = order[0]
@@ -170,10 +175,8 @@ class LocalSearch(Scheduler):
                 rest = tuple(self.t.orient(list(trip[:idx] + trip[idx + 1 :])))
                 for b in order[1:]:
                     for kb in s.assign[b]:
-                        target = s.trips[kb]
-                        pos = self._insert_at(target, point)
-                        grown = tuple(self.t.orient([*target[:pos], point, *target[pos:]]))
-                        if not self.can(b, grown):
+                        grown = self._grown(b, s.trips[kb], point)
+                        if grown is None:
                             continue
                         t = s.copy()
                         t.trips[k], t.trips[kb] = rest, grown
