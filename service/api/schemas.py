@@ -79,6 +79,13 @@ class UavSpec(_Strict):
     hover_power_w: StrictFloat | None = None
 
 
+def committed_with_start(committed: list[int] | None, info: ValidationInfo, start: str) -> list[int] | None:
+    """Committed points are only valid with the start they are flown from (`start` names it)."""
+    if committed and info.data.get("start") is None:
+        raise ValueError(f"committed points need {start} position and charge now")
+    return committed
+
+
 class FleetUavSpec(UavSpec):
     """One UAV of a fleet (PROBLEM.md section 7): a unique id, the `uav` fields, an optional start."""
 
@@ -95,12 +102,9 @@ class FleetUavSpec(UavSpec):
         "section 6); a point is committed by one UAV at most",
     )
 
-    @field_validator("committed")
-    @classmethod
-    def _committed_needs_a_start(cls, committed: list[int] | None, info: ValidationInfo) -> list[int] | None:
-        if committed and info.data.get("start") is None:
-            raise ValueError("committed points need this UAV's `start`: its position and charge now")
-        return committed
+    _committed_needs_a_start = field_validator("committed")(
+        lambda committed, info: committed_with_start(committed, info, "this UAV's `start`: its")
+    )
 
 
 class ChargerSpec(_Strict):
@@ -233,12 +237,9 @@ class RouteRequest(_Strict):
             raise ValueError("origin is only for x/y requests: a lat/lon request is already geographic")
         return origin
 
-    @field_validator("committed")
-    @classmethod
-    def _committed_needs_a_start(cls, committed: list[int] | None, info: ValidationInfo) -> list[int] | None:
-        if committed and info.data.get("start") is None:
-            raise ValueError("committed points need a `start`: the UAV's position and charge now")
-        return committed
+    _committed_needs_a_start = field_validator("committed")(
+        lambda committed, info: committed_with_start(committed, info, "a `start`: the UAV's")
+    )
 
 
 class TripOut(BaseModel):
