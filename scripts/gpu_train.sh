@@ -16,7 +16,9 @@
 #   device run: bash scripts/gpu_train.sh    carry ["data/labels/v1"]
 # ), IMITATION_BATCH labelled instances of one size a step under LABEL_SYMMETRIES of the 8
 # symmetries, IMITATION_COEF (default 0.2, the shipped run's) times the cross-entropy;
-# `local_search` is the teacher of every phase since 1.4. KEEP_EPOCHS=1 also keeps
+# `local_search` is the teacher of every phase since 1.4; `dagger` relabels the policy's own
+# greedy states with PyVRP from a start state (model_export/dagger.py) in DAGGER_WORKERS CPU
+# processes (default 12 of the machine's 16 cores). KEEP_EPOCHS=1 also keeps
 # epoch<N>.pt for `uav-route average` (and copies them to $OUT).
 # Every setting is an environment variable; the defaults are the planned run. Test it on
 # the CPU first with a tiny run:
@@ -31,7 +33,7 @@ export LR=${LR:-5e-5} N_MIN=${N_MIN:-20} N_MAX=${N_MAX:-200} LEADER_COEF=${LEADE
 export FIRST_STEP_TARGET=${FIRST_STEP_TARGET:-expected} FIRST_STEP_COEF=${FIRST_STEP_COEF:-1.0}
 export OBJECTIVE=${OBJECTIVE:-both} IMITATION_BATCH=${IMITATION_BATCH:-256} IMITATION_COEF=${IMITATION_COEF:-0.2}
 export TEACHER=${TEACHER:-labels} LABEL_DIR=${LABEL_DIR:-data/labels/v1} LABEL_SYMMETRIES=${LABEL_SYMMETRIES:-8}
-export KEEP_EPOCHS=${KEEP_EPOCHS:-1}
+export KEEP_EPOCHS=${KEEP_EPOCHS:-1} DAGGER_WORKERS=${DAGGER_WORKERS:-12}
 if [ "$TEACHER" = labels ] && [ ! -f "$LABEL_DIR/manifest.json" ]; then
     echo "gpu_train.sh: TEACHER=labels needs a label set in $LABEL_DIR (carry it, or TEACHER=local_search)" >&2
     exit 2
@@ -46,7 +48,7 @@ cfg.update(run_dir=env["RUN_DIR"], rollout_budget=int(env["ROLLOUT_BUDGET"]),
            max_rollouts=int(env["MAX_ROLLOUTS"]), steps_per_epoch=int(env["STEPS_PER_EPOCH"]),
            imitation_batch=int(env["IMITATION_BATCH"]), imitation_coef=float(env["IMITATION_COEF"]),
            label_dir=env["LABEL_DIR"], label_symmetries=int(env["LABEL_SYMMETRIES"]),
-           keep_epochs=env["KEEP_EPOCHS"] == "1")
+           keep_epochs=env["KEEP_EPOCHS"] == "1", dagger_workers=int(env["DAGGER_WORKERS"]))
 cfg["phases"].append({"n_min": int(env["N_MIN"]), "n_max": int(env["N_MAX"]), "minutes": float(env["MINUTES"]),
                       "lr": float(env["LR"]), "leader_coef": float(env["LEADER_COEF"]),
                       "first_step_target": env["FIRST_STEP_TARGET"], "first_step_coef": float(env["FIRST_STEP_COEF"]),
