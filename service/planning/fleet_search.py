@@ -23,6 +23,7 @@ class LocalSearch(Scheduler):
     """A `Scheduler` with the search to a deadline."""
 
     def search(self, s: State, deadline: float) -> State:
+        self.deadline = deadline  # also bounds the moves that run a search of their own (_reorders)
         best = self.key(s)
         improved = True
         while improved and time.perf_counter() < deadline:
@@ -232,8 +233,11 @@ class LocalSearch(Scheduler):
                 if len(trip) < 3 or (u, trip) in optimal:
                     continue
                 instance = self.trip_instance(u, trip)
-                found = local_search(instance, [list(range(1, len(trip) + 1))])
+                deadline = getattr(self, "deadline", None)
+                found = local_search(instance, [list(range(1, len(trip) + 1))], deadline=deadline)
                 shorter = tuple(self.t.orient([trip[i - 1] for t in found for i in t]))
+                if deadline is not None and time.perf_counter() >= deadline:
+                    return  # cut short: not known to be optimal
                 optimal.add((u, trip))
                 if len(found) != 1 or shorter == trip or not self.can(u, shorter):
                     continue
