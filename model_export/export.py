@@ -124,7 +124,8 @@ def write_training_files(checkpoint: str | Path, history: list[dict], out_dir: s
     names = ["trainer_state.pt"]
     if history:
         with (out / "train_log.csv").open("w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(history[0]))
+            fields = list(dict.fromkeys(key for row in history for key in row))  # later phases add columns
+            writer = csv.DictWriter(handle, fieldnames=fields)
             writer.writeheader()
             writer.writerows(history)
         names.append("train_log.csv")
