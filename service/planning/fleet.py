@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -96,19 +97,18 @@ def even_cap_factor(fleet: FleetInstance, scheduler: Scheduler, trips) -> float:
     return summed_m / (fleet.n_uavs * shortest_m)
 
 
-def _capped_candidates(
+def _extra_starts(
     fleet: FleetInstance, scheduler: Scheduler, budget: Budget, trips
 ) -> list[tuple[str, State]]:
-    """LPT schedules of Clarke-Wright trips planned with shorter ranges (`CAP_FACTORS`, and first
+    """More starts for fleets of 2 and more, while the budget leaves time for the search, each an
+    LPT schedule: Clarke-Wright trips with shorter ranges (`CAP_FACTORS`, and first
     `even_cap_factor` of the planner's `trips` times `EVEN_CAP_STEP`^k, k < `EVEN_CAPS`, where below
-    them: capped trips return to the base more often, so the even share itself is often too short),
-    while the budget leaves time for the search (each costs about one Clarke-Wright run)."""
+    them: capped trips return to the base more often, so the even share itself is often too short;
+    a mixed fleet's longest-range trips), then sweep trips (`fleet_trips.sweep_trips`: one sector
+    per UAV, at `SWEEP_OFFSETS` of a sector's angle; about two Clarke-Wright runs each)."""
     if fleet.n_uavs < 2:
         return []
-    out = []
     classical, options = ClassicalPlanner(reason=None), PlanOptions(refine=False)
-    c0, c1 = TIMING.cost_model_defaults.clarke_wright_ms
-    expected_s = CAP_SAFETY * (c0 + c1 * fleet.n_points) / 1000.0  # a busy machine's Clarke-Wright
     even = even_cap_factor(fleet, scheduler, trips)
     factors = [even * EVEN_CAP_STEP**k for k in range(EVEN_CAPS)]
     factors = [round(f, 3) for f in factors if f < min(CAP_FACTORS)] + list(CAP_FACTORS)
@@ -117,39 +117,36 @@ def _capped_candidates(
     if len({type_key(u.uav) for u in fleet.uavs}) > 1:  # mixed fleet: also the longest range's trips
         alike = tuple(dataclasses.replace(u, uav=fleet.uavs[strongest].uav) for u in fleet.uavs)
         variants.append(("lpt-longest", dataclasses.replace(fleet, uavs=alike)))
-    for name, variant in variants:
+    makers = [
+        (name, 1.0, partial(plan_trips, variant, classical, options, Budget.unlimited()))
+        for name, variant in variants
+    ]
+    angle = 2.0 * np.pi / fleet.n_uavs
+    makers += [
+        (f"sweep{shift:g}", 2.0, partial(sweep_trips, fleet, fleet.n_uavs, shift * angle))
+        for shift in SWEEP_OFFSETS
+    ]
+    c0, c1 = TIMING.cost_model_defaults.clarke_wright_ms
+    run_s = CAP_SAFETY * (c0 + c1 * fleet.n_points) / 1000.0  # a busy machine's Clarke-Wright
+    out = []
+    for name, runs, make in makers:
         t0 = time.perf_counter()
-        if not budget.unbounded and budget.left_s() < 2.0 * expected_s + CAP_MIN_LEFT_S:
+        if not budget.unbounded and budget.left_s() < 2.0 * runs * run_s + CAP_MIN_LEFT_S:
             break
         try:
-            trips = plan_trips(variant, classical, options, Budget.unlimited())
+            made = make()
         except InstanceError:  # a cap the planner's instance checks refuse: skip it
             continue
-        oriented = [tuple(scheduler.t.orient(t)) for t in trips]
+        oriented = [tuple(scheduler.t.orient(t)) for t in made]
         if all(any(scheduler.can(u, t) for u in range(fleet.n_uavs)) for t in oriented):
             out.append((name, scheduler.lpt(oriented)))
-        expected_s = max(expected_s, time.perf_counter() - t0)
+        run_s = max(run_s, (time.perf_counter() - t0) / runs)
     return out
 
 
-def _sweep_candidates(fleet: FleetInstance, scheduler: Scheduler, budget: Budget) -> list[tuple[str, State]]:
-    """LPT schedules of sweep trips (`fleet_trips.sweep_trips`: one sector per UAV, at `SWEEP_OFFSETS`
-    of a sector's angle), while the budget leaves time for the search."""
-    if fleet.n_uavs < 2:
-        return []
-    out = []
-    c0, c1 = TIMING.cost_model_defaults.clarke_wright_ms
-    expected_s = 2.0 * CAP_SAFETY * (c0 + c1 * fleet.n_points) / 1000.0  # Clarke-Wright and local search
-    for shift in SWEEP_OFFSETS:
-        t0 = time.perf_counter()
-        if not budget.unbounded and budget.left_s() < 2.0 * expected_s + CAP_MIN_LEFT_S:
-            break
-        trips = sweep_trips(fleet, fleet.n_uavs, shift * 2.0 * np.pi / fleet.n_uavs)
-        oriented = [tuple(scheduler.t.orient(t)) for t in trips]
-        if all(any(scheduler.can(u, t) for u in range(fleet.n_uavs)) for t in oriented):
-            out.append((f"sweep{shift:g}", scheduler.lpt(oriented)))
-        expected_s = max(expected_s, time.perf_counter() - t0)
-    return out
+def _kind(name: str) -> str:
+    """A start's kind: its name without the parameter (`lpt-cap0.5` and `lpt-cap0.7` are one kind)."""
+    return name.rstrip("0123456789.")
 
 
 def _search(scheduler: LocalSearch, ranked: list[tuple], deadline: float, seed: int) -> tuple[str, State]:
@@ -159,8 +156,8 @@ def _search(scheduler: LocalSearch, ranked: list[tuple], deadline: float, seed: 
     partition of the points decides); the better end and its start's name."""
     rng = np.random.default_rng(seed)
     firsts = [ranked[0]]
-    kind = ranked[0][1].rstrip("0123456789.")
-    other = next((c for c in ranked[1:] if c[1].rstrip("0123456789.") != kind), None)
+    kind = _kind(ranked[0][1])
+    other = next((c for c in ranked[1:] if _kind(c[1]) != kind), None)
     flown = sum(1 for trip in ranked[0][2].trips if trip)
     few = flown <= TWO_STARTS_TRIPS_PER_UAV * scheduler.fleet.n_uavs  # the UAVs' partition is the question
     if other is not None and few and deadline - time.perf_counter() >= TWO_STARTS_MIN_S:
@@ -209,8 +206,7 @@ def plan_fleet(
     trips_ms = (time.perf_counter() - t0) * 1000.0
     t0 = time.perf_counter()
     candidates = [("lpt", scheduler.lpt(oriented)), ("round-robin", scheduler.round_robin(oriented))]
-    candidates += _capped_candidates(fleet, scheduler, budget, oriented)
-    candidates += _sweep_candidates(fleet, scheduler, budget)
+    candidates += _extra_starts(fleet, scheduler, budget, oriented)
     ranked = sorted(((scheduler.cost(s)[0], name, s) for name, s in candidates), key=lambda x: x[0])
     cost, name, state = ranked[0]
     stages = [Stage("trips", trips_ms, float(cost[0])), _stage(name, t0, cost)]

@@ -22,8 +22,10 @@ POINT_KICK_SHARE = 0.5  # of the kicks while the critical UAV flies one trip: it
 class LocalSearch(Scheduler):
     """A `Scheduler` with the search to a deadline."""
 
+    deadline: float | None = None  # the running search's (also bounds the moves' own searches)
+
     def search(self, s: State, deadline: float) -> State:
-        self.deadline = deadline  # also bounds the moves that run a search of their own (_reorders)
+        self.deadline = deadline
         best = self.key(s)
         improved = True
         while improved and time.perf_counter() < deadline:
@@ -233,10 +235,9 @@ class LocalSearch(Scheduler):
                 if len(trip) < 3 or (u, trip) in optimal:
                     continue
                 instance = self.trip_instance(u, trip)
-                deadline = getattr(self, "deadline", None)
-                found = local_search(instance, [list(range(1, len(trip) + 1))], deadline=deadline)
+                found = local_search(instance, [list(range(1, len(trip) + 1))], deadline=self.deadline)
                 shorter = tuple(self.t.orient([trip[i - 1] for t in found for i in t]))
-                if deadline is not None and time.perf_counter() >= deadline:
+                if self.deadline is not None and time.perf_counter() >= self.deadline:
                     return  # cut short: not known to be optimal
                 optimal.add((u, trip))
                 if len(found) != 1 or shorter == trip or not self.can(u, shorter):
