@@ -181,7 +181,7 @@ def route_fleet(
             "format_input",
             "uav_id",
         )
-    fleet, frame = _request_fleet(request, settings)
+    fleet, frame = _request_fleet(request, settings.max_points)
     budget = _fleet_budget(request, settings, started, fleet)
     plan, evaluation, fallback_reason = _plan_checked(fleet, state, plan_options(request), budget)
     body = fleet_body(fleet, frame, evaluation, plan, fallback_reason)
@@ -196,7 +196,7 @@ def route_fleet(
     if fmt in MISSION_FORMATS:
         return _mission_bytes(fmt, fleet, frame, body, request, uav_id), plan.strategy
     if geographic_export:
-        collection = fleet_geojson(body, *_lat_lon(fleet, frame, request))
+        collection = _geojson(fleet, frame, body, request)
         if fmt == "geojson":
             return json.dumps(collection, allow_nan=False).encode("utf-8"), plan.strategy
         body["geojson"] = collection
@@ -266,21 +266,10 @@ def export_given_routes(
     file matches the map), rendered as the fleet's GeoJSON or UAV `uav_id`'s plan / wpl; the bytes
     and the file name. ApiError (422) for routes that break a rule, a bad `uav_id` or a missing
     `origin`."""
-    if not isinstance(request.base, LatLonPoint) and request.origin is None:
-        raise ApiError(
-            422,
-            f"origin: a {fmt} export of an x/y request needs `origin`, the base station's WGS84 position",
-            "missing_origin",
-            "origin",
-        )
+    _check_export(request, fmt)
     if fmt in MISSION_FORMATS:
         uav_id = mission_uav(request, uav_id)
-    try:
-        fleet, frame = request_to_fleet(request, max_points)
-    except InstanceError as err:
-        raise fleet_error(err) from None
-    except (ValueError, ArithmeticError):
-        raise unusable_parameters(unusable_field(request)) from None
+    fleet, frame = _request_fleet(request, max_points)
     if not (
         isinstance(routes, list)
         and len(routes) == fleet.n_uavs
@@ -301,7 +290,7 @@ def export_given_routes(
     if fmt in MISSION_FORMATS:
         name = re.sub(r"[^A-Za-z0-9._-]", "_", uav_id) + (".plan" if fmt == "plan" else ".waypoints")
         return _mission_bytes(fmt, fleet, frame, body, request, uav_id), name
-    collection = fleet_geojson(body, *_lat_lon(fleet, frame, request))
+    collection = _geojson(fleet, frame, body, request)
     return json.dumps(collection, allow_nan=False, indent=2).encode("utf-8"), "fleet.geojson"
 
 
@@ -310,10 +299,10 @@ def _mission_bytes(fmt, fleet, frame, body, request, uav_id) -> bytes:
     return (content if isinstance(content, str) else json.dumps(content, allow_nan=False)).encode("utf-8")
 
 
-def _request_fleet(request: RouteRequest, settings: Settings) -> tuple[FleetInstance, GeoFrame]:
+def _request_fleet(request: RouteRequest, max_points: int) -> tuple[FleetInstance, GeoFrame]:
     """`request_to_fleet`, its errors as ApiError."""
     try:
-        return request_to_fleet(request, settings.max_points)
+        return request_to_fleet(request, max_points)
     except InstanceError as err:
         raise fleet_error(err) from None
     except (ValueError, ArithmeticError) as err:
@@ -376,6 +365,11 @@ def _lat_lon(fleet: FleetInstance, frame: GeoFrame, request: RouteRequest):
     for k in range(fleet.n_sites):
         sites[fleet.site_id(k)] = (lat0, lon0) if k == 0 else (float(placed[k][0]), float(placed[k][1]))
     return nodes, starts, sites
+
+
+def _geojson(fleet: FleetInstance, frame: GeoFrame, body: dict[str, Any], request: RouteRequest) -> dict:
+    """The fleet answer `body` as one GeoJSON FeatureCollection (service.formats.fleet)."""
+    return fleet_geojson(body, *_lat_lon(fleet, frame, request))
 
 
 def _finite(value) -> bool:
@@ -503,15 +497,13 @@ def fleet_export(fmt: str, request: RouteRequest, body: dict[str, Any], uav_id: 
     mission; ValueError naming what is missing."""
     if fmt not in ("geojson", *MISSION_FORMATS):
         raise ValueError(f"a fleet answer has no {fmt} export (json, geojson, plan or wpl)")
-    if not isinstance(request.base, LatLonPoint) and request.origin is None:
-        raise ValueError(
-            f"origin: a {fmt} export of an x/y request needs `origin`, the base's WGS84 position"
-        )
+    try:
+        _check_export(request, fmt)
+        if fmt in MISSION_FORMATS:
+            uav_id = mission_uav(request, uav_id)
+    except ApiError as err:  # with the command line's name for the UAV's field
+        raise ValueError(err.error.replace("uav_id", "--uav-id")) from None
     fleet, frame = request_to_fleet(request, DEFAULT_MAX_POINTS)
     if fmt in MISSION_FORMATS:
-        try:
-            uav_id = mission_uav(request, uav_id)
-        except ApiError as err:  # the command line's name for the field
-            raise ValueError(err.error.replace("uav_id", "--uav-id")) from None
         return uav_mission(fmt, fleet, frame, body, request, uav_id)
-    return fleet_geojson(body, *_lat_lon(fleet, frame, request))
+    return _geojson(fleet, frame, body, request)

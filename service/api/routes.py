@@ -235,18 +235,6 @@ def _parsed(request: RouteRequest, settings: Settings) -> ParsedRequest:
         raise unusable_parameters(unusable_field(request)) from None
 
 
-def _budget_ms(request: RouteRequest, settings: Settings) -> float:
-    budget_ms = settings.default_budget_ms if request.latency_budget_ms is None else request.latency_budget_ms
-    if budget_ms > settings.max_budget_ms:
-        raise ApiError(
-            422,
-            f"latency_budget_ms: {budget_ms:g} ms is above this server's limit of {settings.max_budget_ms:g} ms",
-            "budget_limit",
-            "latency_budget_ms",
-        )
-    return budget_ms
-
-
 WALL_MS_PLACEHOLDER = -1.0  # a value no measurement takes; serialised as `"wall_ms": -1.0`
 
 
