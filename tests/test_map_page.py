@@ -37,7 +37,22 @@ CHROMIUM_FLAGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
+
+
 ORIGIN = {"lat": 47.3769, "lon": 8.5417}
+
+
+def open_map_page(browser, served_app: str):
+    """The map page in a new browser page, the base's WGS84 position filled in: (page, the page's
+    JavaScript errors as they come)."""
+    page = browser.new_page(viewport={"width": 1400, "height": 900}, accept_downloads=True)
+    page.set_default_timeout(30_000)
+    page_errors: list[str] = []
+    page.on("pageerror", lambda err: page_errors.append(str(err)))
+    page.goto(served_app + "/")
+    page.fill("#origin-lat", str(ORIGIN["lat"]))
+    page.fill("#origin-lon", str(ORIGIN["lon"]))
+    return page, page_errors
 
 
 # --- the web router, without a browser ---
@@ -156,13 +171,7 @@ def test_map_page_end_to_end(served_app, tmp_path):
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
         try:
-            page = browser.new_page(viewport={"width": 1400, "height": 900}, accept_downloads=True)
-            page.set_default_timeout(30_000)
-            page_errors: list[str] = []
-            page.on("pageerror", lambda err: page_errors.append(str(err)))
-            page.goto(served_app + "/")
-            page.fill("#origin-lat", str(ORIGIN["lat"]))
-            page.fill("#origin-lon", str(ORIGIN["lon"]))
+            page, page_errors = open_map_page(browser, served_app)
             box = page.locator("#map").bounding_box()
             for fx, fy in clicks:
                 page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
@@ -321,13 +330,7 @@ def test_map_page_fleet_end_to_end(served_app, tmp_path):
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
         try:
-            page = browser.new_page(viewport={"width": 1400, "height": 900}, accept_downloads=True)
-            page.set_default_timeout(30_000)
-            page_errors: list[str] = []
-            page.on("pageerror", lambda err: page_errors.append(str(err)))
-            page.goto(served_app + "/")
-            page.fill("#origin-lat", str(ORIGIN["lat"]))
-            page.fill("#origin-lon", str(ORIGIN["lon"]))
+            page, page_errors = open_map_page(browser, served_app)
             assert page.is_disabled("#fleet-pads")  # one UAV: no pads to set
             page.fill("#fleet-uavs", "2")
             page.fill("#fleet-pads", "1")
