@@ -205,6 +205,19 @@ def pyvrp_setup(instance: Instance, seed: int = 0, num_neighbours: int = NUM_NEI
     return PyvrpSetup(data, rng, ls, params)
 
 
+def with_vehicles(setup: PyvrpSetup, instance: Instance, num_vehicles: int) -> PyvrpSetup:
+    """`setup` with a fleet of `num_vehicles` (one trip each): the same data otherwise, its own
+    local search (the same neighbours and operators); about 10 ms at n = 1000, a third of a
+    set-up."""
+    vehicle = VehicleType(num_available=num_vehicles, max_distance=range_units(instance))
+    data = setup.data.replace(vehicle_types=[vehicle])
+    ls = LocalSearch(data, setup.rng, granular_neighbours(instance), PerturbationManager())
+    for op in setup.params.operators:
+        if op.supports(data):
+            ls.add_operator(op(data))
+    return PyvrpSetup(data, setup.rng, ls, setup.params)
+
+
 def run_pyvrp(
     instance: Instance,
     deadline: float,

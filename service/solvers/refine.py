@@ -2,19 +2,23 @@
 
 `refine` improves feasible trips until a deadline with one of `REFINE_METHODS`:
 "numpy" (our local search), "pyvrp" (PyVRP seeded with the trips) or "auto" (both:
-our search first, then PyVRP for the time left, and with a long budget also one PyVRP
-run from its own start). Every timing figure used here (PyVRP's set-up, how long before
-the deadline its search must stop, when a cold start pays) is read from
-`service.timing.TIMING`, where it is recorded with its measurement.
+our search first, then PyVRP for the time left; with a long budget PyVRP first runs once
+from its own start, and on large instances first once with a trip fewer). Every timing
+figure used here (PyVRP's set-up, how long before the deadline its search must stop, when a
+cold start or a search for a trip fewer pays) is read from `service.timing.TIMING`, where it
+is recorded with its measurement.
 """
 
 from __future__ import annotations
 
+import math
 import time
+
+import numpy as np
 
 from service.cancellation import cancelled
 from service.core.instance import Instance
-from service.core.trips import order_trips, trips_mission_time_s
+from service.core.trips import order_trips, trip_distances_m, trips_mission_time_s
 from service.solvers.local_search import local_search
 from service.timing import TIMING
 
@@ -36,8 +40,10 @@ def refine(
     search (stopped early enough to leave PyVRP its minimum on small instances, see
     `_local_search_deadline`), then PyVRP seeded with its result for the time left when
     that pays for PyVRP's set-up. When `cold_start_pays`, PyVRP first runs from its own
-    start for half of that time and the better route seeds the second half. PyVRP stops
-    early after `patience_s` without improvement (None: it runs to the deadline).
+    start for half of that time and the better route seeds the second half; otherwise, when
+    `fewer_trips_pays`, PyVRP first looks for a route with one trip fewer
+    (`_better_of_one_trip_fewer`). PyVRP stops early after `patience_s` without improvement
+    (None: it runs to the deadline).
     """
     if method not in REFINE_METHODS:
         raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
@@ -50,13 +56,21 @@ def refine(
     if method == "auto":
         if not pyvrp_worthwhile(instance, pyvrp_stop(instance, deadline)):
             return _wider_search(instance, improved, deadline, seed)
-        setup = None
+        setup, worthwhile = None, False
         if cold_start_pays(instance, deadline):
             from service.solvers.pyvrp_adapter import pyvrp_setup
 
             setup = pyvrp_setup(instance, seed)  # one set-up for both halves
             improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s, setup)
-        return refine_with_pyvrp(instance, improved, deadline, seed, patience_s, setup, ordered=True)
+        elif fewer_trips_pays(instance, deadline, improved):
+            from service.solvers.pyvrp_adapter import pyvrp_setup
+
+            setup = pyvrp_setup(instance, seed)
+            improved = _better_of_one_trip_fewer(instance, improved, deadline, setup)
+            worthwhile = True  # the set-up is built: the warm start needs only search time
+        return refine_with_pyvrp(
+            instance, improved, deadline, seed, patience_s, setup, ordered=True, worthwhile=worthwhile
+        )
     return improved
 
 
@@ -165,6 +179,61 @@ def cold_start_pays(instance: Instance, deadline: float) -> bool:
     return left_s >= TIMING.pyvrp_cold_start_min_s(instance.n_points) and not cancelled()
 
 
+def fewer_trips_pays(instance: Instance, deadline: float, trips) -> bool:
+    """Whether to search for a route with one trip fewer first: from `TIMING.fewer_trips_min_points`
+    points, with two trips or more, no start state, and at least `TIMING.fewer_trips_min_ms` of
+    PyVRP time before its stop.
+
+    On maps where a trip reaches only a few points past a long commute (the base at a corner),
+    PyVRP's search from our trips keeps their number: no single move empties a trip while
+    every trip stays within range. Told to use one vehicle fewer, its penalised search often
+    finds a feasible route with a trip fewer, and that trip's commute is saved.
+    """
+    if instance.n_points < TIMING.fewer_trips_min_points or len(trips) < 2 or instance.start is not None:
+        return False
+    left_ms = (pyvrp_stop(instance, deadline) - time.perf_counter()) * 1000.0
+    return left_ms >= TIMING.fewer_trips_min_ms and not cancelled()
+
+
+def one_trip_fewer_seed(instance: Instance, trips) -> list[list[int]]:
+    """`trips` without the shortest one, whose points go one by one (farthest from the base
+    first) to where they lengthen a trip least, range ignored: a start for PyVRP's penalised
+    search with one vehicle fewer, which repairs what runs over."""
+    d = instance.distance_matrix_m
+    kept = [list(t) for t in trips]
+    gone = kept.pop(int(np.argmin(trip_distances_m(instance, kept))))
+    for point in sorted(gone, key=lambda p: -d[0, p]):
+        best = (math.inf, 0, 0)
+        for k, trip in enumerate(kept):
+            path = np.asarray([0, *trip, 0])
+            added = d[path[:-1], point] + d[point, path[1:]] - d[path[:-1], path[1:]]
+            at = int(np.argmin(added))
+            if added[at] < best[0]:
+                best = (float(added[at]), k, at)
+        kept[best[1]].insert(best[2], int(point))
+    return kept
+
+
+def _better_of_one_trip_fewer(
+    instance: Instance, trips: list[list[int]], deadline: float, setup
+) -> list[list[int]]:
+    """PyVRP with one vehicle fewer than `trips` has (ordered, as `local_search` returns them),
+    from `one_trip_fewer_seed`, for `TIMING.fewer_trips_share` of the time before PyVRP's stop;
+    the better (mission time) of its route and `trips`, ordered."""
+    from service.solvers.pyvrp_adapter import run_pyvrp, with_vehicles
+
+    now = time.perf_counter()
+    until = now + TIMING.fewer_trips_share * (pyvrp_stop(instance, deadline) - now)
+    fewer = with_vehicles(setup, instance, len(trips) - 1)
+    run = run_pyvrp(
+        instance, until, initial_routes=one_trip_fewer_seed(instance, trips), setup=fewer, look_ahead=True
+    )
+    if run.trips is None:
+        return trips
+    found = order_trips(instance, run.trips)
+    return found if trips_mission_time_s(instance, found) < trips_mission_time_s(instance, trips) else trips
+
+
 def _better_of_a_cold_start(
     instance: Instance,
     trips: list[list[int]],
@@ -189,6 +258,8 @@ def _better_of_a_cold_start(
 __all__ = [
     "REFINE_METHODS",
     "cold_start_pays",
+    "fewer_trips_pays",
+    "one_trip_fewer_seed",
     "pyvrp_overrun_s",
     "pyvrp_setup_s",
     "pyvrp_stop",

@@ -51,6 +51,9 @@ class TimingModel:
     pyvrp_exhaustive_pass: LinearMs
     pyvrp_cold_start_min_ms: float
     pyvrp_cold_start_per_point_ms: float
+    fewer_trips_min_points: int
+    fewer_trips_min_ms: float
+    fewer_trips_share: float
     refine_patience_min_ms: float
     refine_patience_per_point_ms: float
     first_trip_attach: LinearMs
@@ -84,10 +87,11 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
     def value(name: str) -> float:
         return float(c[name]["value"])
 
-    overrun, setup, cold, patience = (
+    overrun, setup, cold, fewer, patience = (
         c["plan_overrun"],
         c["pyvrp_setup"],
         c["pyvrp_cold_start"],
+        c["fewer_trips"],
         c["refine_patience"],
     )
     costs = c["cost_model_defaults"]
@@ -106,6 +110,9 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
         pyvrp_exhaustive_pass=LinearMs(0.0, c["pyvrp_exhaustive_pass"]["per_point_ms"]),
         pyvrp_cold_start_min_ms=float(cold["min_ms"]),
         pyvrp_cold_start_per_point_ms=float(cold["per_point_ms"]),
+        fewer_trips_min_points=int(fewer["min_points"]),
+        fewer_trips_min_ms=float(fewer["min_ms"]),
+        fewer_trips_share=float(fewer["share"]),
         refine_patience_min_ms=float(patience["min_ms"]),
         refine_patience_per_point_ms=float(patience["per_point_ms"]),
         first_trip_attach=LinearMs(
