@@ -10,7 +10,7 @@ from service.core.start import StartState
 from service.core.trips import order_trips, trips_mission_time_s
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.local_search import local_search
-from service.solvers.refine import fewer_trips_pays, one_trip_fewer_seed, refine
+from service.solvers.refine import fewer_trips_pays, one_trip_fewer_seed, pyvrp_pass_first_pays, refine
 from service.timing import TIMING
 from tests.test_local_search import assert_feasible_trips
 
@@ -53,6 +53,9 @@ def test_it_pays_only_for_large_instances_with_time_to_spare():
 
 def test_refine_tries_one_vehicle_fewer_then_warm_starts_from_the_better(monkeypatch):
     import service.solvers.pyvrp_adapter as adapter
+    import service.solvers.refine as module
+
+    monkeypatch.setattr(module, "pyvrp_pass_first_pays", lambda *args: False)  # our search first
 
     instance = corner_instance(400, seed=5)
     start = local_search(instance, clarke_wright_trips(instance), time.perf_counter() + 5.0)
@@ -87,3 +90,41 @@ def test_the_size_threshold_is_the_timing_tables(n):
     instance = corner_instance(n, seed=2)
     pays = fewer_trips_pays(instance, time.perf_counter() + 1.0, clarke_wright_trips(instance))
     assert pays == (n >= TIMING.fewer_trips_min_points)
+
+
+def test_pyvrp_passes_first_on_large_instances_with_time_for_it():
+    large, small = corner_instance(500, 4), corner_instance(TIMING.pyvrp_setup_small_max_points, 4)
+    assert pyvrp_pass_first_pays(large, time.perf_counter() + 0.3)
+    assert not pyvrp_pass_first_pays(large, time.perf_counter() + 0.03)  # 26 ms of set-up, 40 of pass
+    assert not pyvrp_pass_first_pays(small, time.perf_counter() + 1.0)  # our search first up to 100
+
+
+def test_refine_on_a_large_instance_starts_with_pyvrps_pass_not_our_search(monkeypatch):
+    import service.solvers.pyvrp_adapter as adapter
+    import service.solvers.refine as module
+
+    instance = corner_instance(500, seed=6)
+    start = clarke_wright_trips(instance)
+    calls = []
+    real_pass = adapter.local_search_pass
+    monkeypatch.setattr(module, "local_search", lambda *args, **kwargs: calls.append("ours"))
+    monkeypatch.setattr(adapter, "local_search_pass", lambda *args: calls.append("pass") or real_pass(*args))
+    began = time.perf_counter()
+    trips = refine(instance, start, began + 0.3, method="auto")
+    assert time.perf_counter() - began < 0.3 + 0.05
+    assert calls == ["pass"]
+    assert_feasible_trips(instance, trips)
+    assert trips_mission_time_s(instance, trips) < trips_mission_time_s(
+        instance, order_trips(instance, start)
+    )
+
+
+def test_pyvrps_pass_returns_feasible_trips_no_longer_than_its_start():
+    from service.core.trips import trip_distances_m
+    from service.solvers.pyvrp_adapter import local_search_pass, pyvrp_setup
+
+    instance = corner_instance(300, seed=7)
+    start = clarke_wright_trips(instance)
+    passed = local_search_pass(pyvrp_setup(instance), instance, start)
+    assert_feasible_trips(instance, passed)
+    assert trip_distances_m(instance, passed).sum() < trip_distances_m(instance, start).sum()

@@ -205,6 +205,19 @@ def pyvrp_setup(instance: Instance, seed: int = 0, num_neighbours: int = NUM_NEI
     return PyvrpSetup(data, rng, ls, params)
 
 
+def local_search_pass(setup: PyvrpSetup, instance: Instance, trips) -> list[list[int]]:
+    """One exhaustive pass of PyVRP's local search (the set-up's neighbours and operators, only
+    feasible moves) from `trips`: its trips when they are feasible in metres, else `trips`.
+    It cannot be cut short: about 0.05 ms a point from Clarke-Wright at n = 500, up to
+    0.08 ms at n = 1000."""
+    penalties = PenaltyManager(setup.params.penalty.midpoint_penalties(setup.data), setup.params.penalty)
+    found = setup.ls(trips_solution(setup.data, trips), penalties.max_cost_evaluator(), exhaustive=True)
+    if not found.is_feasible() or found.num_clients() != instance.n_points:
+        return [list(t) for t in trips]
+    passed = solution_trips(found)
+    return [list(t) for t in trips] if route_problems(instance, trips_to_route(passed)) else passed
+
+
 def with_vehicles(setup: PyvrpSetup, instance: Instance, num_vehicles: int) -> PyvrpSetup:
     """`setup` with a fleet of `num_vehicles` (one trip each): the same data otherwise, its own
     local search (the same neighbours and operators); about 10 ms at n = 1000, a third of a

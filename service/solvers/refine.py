@@ -39,16 +39,29 @@ def refine(
     "numpy": our local search; "pyvrp": PyVRP seeded with the trips; "auto": our local
     search (stopped early enough to leave PyVRP its minimum on small instances, see
     `_local_search_deadline`), then PyVRP seeded with its result for the time left when
-    that pays for PyVRP's set-up. When `cold_start_pays`, PyVRP first runs from its own
-    start for half of that time and the better route seeds the second half; otherwise, when
-    `fewer_trips_pays`, PyVRP first looks for a route with one trip fewer
-    (`_better_of_one_trip_fewer`). PyVRP stops early after `patience_s` without improvement
-    (None: it runs to the deadline).
+    that pays for PyVRP's set-up. On large instances, when `pyvrp_pass_first_pays`, one
+    exhaustive pass of PyVRP's local search takes our search's place. When
+    `cold_start_pays`, PyVRP first runs from its own start for half of the time left and
+    the better route seeds the second half; otherwise, when `fewer_trips_pays`, PyVRP first
+    looks for a route with one trip fewer (`_better_of_one_trip_fewer`). PyVRP stops early
+    after `patience_s` without improvement (None: it runs to the deadline).
     """
     if method not in REFINE_METHODS:
         raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
     if method == "pyvrp":
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
+    if method == "auto" and pyvrp_pass_first_pays(instance, deadline):
+        from service.solvers.pyvrp_adapter import local_search_pass, pyvrp_setup
+
+        setup = pyvrp_setup(instance, seed)
+        start = order_trips(instance, trips)
+        passed = order_trips(instance, local_search_pass(setup, instance, start))
+        better = (
+            passed
+            if trips_mission_time_s(instance, passed) < trips_mission_time_s(instance, start)
+            else start
+        )
+        return _then_pyvrp(instance, better, deadline, seed, patience_s, setup)
     search_deadline = _local_search_deadline(instance, deadline, method)
     if search_deadline is None:  # decided once: PyVRP alone, not checked again a moment later
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s, worthwhile=True)
@@ -56,22 +69,34 @@ def refine(
     if method == "auto":
         if not pyvrp_worthwhile(instance, pyvrp_stop(instance, deadline)):
             return _wider_search(instance, improved, deadline, seed)
-        setup, worthwhile = None, False
-        if cold_start_pays(instance, deadline):
-            from service.solvers.pyvrp_adapter import pyvrp_setup
-
-            setup = pyvrp_setup(instance, seed)  # one set-up for both halves
-            improved = _better_of_a_cold_start(instance, improved, deadline, seed, patience_s, setup)
-        elif fewer_trips_pays(instance, deadline, improved):
-            from service.solvers.pyvrp_adapter import pyvrp_setup
-
-            setup = pyvrp_setup(instance, seed)
-            improved = _better_of_one_trip_fewer(instance, improved, deadline, setup)
-            worthwhile = True  # the set-up is built: the warm start needs only search time
-        return refine_with_pyvrp(
-            instance, improved, deadline, seed, patience_s, setup, ordered=True, worthwhile=worthwhile
-        )
+        return _then_pyvrp(instance, improved, deadline, seed, patience_s)
     return improved
+
+
+def _then_pyvrp(
+    instance: Instance,
+    trips: list[list[int]],
+    deadline: float,
+    seed: int,
+    patience_s: float | None,
+    setup=None,
+) -> list[list[int]]:
+    """The PyVRP part of "auto" from ordered `trips`: a cold start or a search for a trip
+    fewer first when one pays, then PyVRP warm-started from the better route to the deadline.
+    `setup` is PyVRP's, when already built (then the warm start needs only search time)."""
+    from service.solvers.pyvrp_adapter import pyvrp_setup
+
+    worthwhile = setup is not None
+    if cold_start_pays(instance, deadline):
+        setup = setup or pyvrp_setup(instance, seed)  # one set-up for both halves
+        trips = _better_of_a_cold_start(instance, trips, deadline, seed, patience_s, setup)
+    elif fewer_trips_pays(instance, deadline, trips):
+        setup = setup or pyvrp_setup(instance, seed)
+        trips = _better_of_one_trip_fewer(instance, trips, deadline, setup)
+        worthwhile = True
+    return refine_with_pyvrp(
+        instance, trips, deadline, seed, patience_s, setup, ordered=True, worthwhile=worthwhile
+    )
 
 
 WIDE_NEIGHBOURS = 24  # from our search's local optimum (10 neighbours) on short-trip maps at
@@ -179,6 +204,22 @@ def cold_start_pays(instance: Instance, deadline: float) -> bool:
     return left_s >= TIMING.pyvrp_cold_start_min_s(instance.n_points) and not cancelled()
 
 
+def pyvrp_pass_first_pays(instance: Instance, deadline: float) -> bool:
+    """Above `TIMING.pyvrp_setup_small_max_points` points (no start state), whether PyVRP's
+    set-up and one exhaustive pass of its local search (`TIMING.pyvrp_pass_first`: neither can
+    be cut short) are predicted to take at most its `share` of the time before PyVRP's stop.
+
+    That pass (C++) reaches a better local optimum from Clarke-Wright, sooner, than our search
+    (Python) at n = 500-1000, and leaves PyVRP's iterated search the rest of the time.
+    """
+    n = instance.n_points
+    if n <= TIMING.pyvrp_setup_small_max_points or instance.start is not None:
+        return False
+    predicted_s = pyvrp_setup_s(n) + TIMING.pyvrp_pass_first_per_point_ms * n / 1000.0
+    left_s = pyvrp_stop(instance, deadline) - time.perf_counter()
+    return predicted_s <= TIMING.pyvrp_pass_first_share * left_s and not cancelled()
+
+
 def fewer_trips_pays(instance: Instance, deadline: float, trips) -> bool:
     """Whether to search for a route with one trip fewer first: from `TIMING.fewer_trips_min_points`
     points, with two trips or more, no start state, and at least `TIMING.fewer_trips_min_ms` of
@@ -260,6 +301,7 @@ __all__ = [
     "cold_start_pays",
     "fewer_trips_pays",
     "one_trip_fewer_seed",
+    "pyvrp_pass_first_pays",
     "pyvrp_overrun_s",
     "pyvrp_setup_s",
     "pyvrp_stop",

@@ -51,6 +51,8 @@ class TimingModel:
     pyvrp_exhaustive_pass: LinearMs
     pyvrp_cold_start_min_ms: float
     pyvrp_cold_start_per_point_ms: float
+    pyvrp_pass_first_per_point_ms: float
+    pyvrp_pass_first_share: float
     fewer_trips_min_points: int
     fewer_trips_min_ms: float
     fewer_trips_share: float
@@ -94,6 +96,7 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
         c["fewer_trips"],
         c["refine_patience"],
     )
+    pass_first = c["pyvrp_pass_first"]
     costs = c["cost_model_defaults"]
     return TimingModel(
         version=str(table["version"]),
@@ -110,6 +113,8 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
         pyvrp_exhaustive_pass=LinearMs(0.0, c["pyvrp_exhaustive_pass"]["per_point_ms"]),
         pyvrp_cold_start_min_ms=float(cold["min_ms"]),
         pyvrp_cold_start_per_point_ms=float(cold["per_point_ms"]),
+        pyvrp_pass_first_per_point_ms=float(pass_first["per_point_ms"]),
+        pyvrp_pass_first_share=float(pass_first["share"]),
         fewer_trips_min_points=int(fewer["min_points"]),
         fewer_trips_min_ms=float(fewer["min_ms"]),
         fewer_trips_share=float(fewer["share"]),
