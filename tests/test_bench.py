@@ -324,3 +324,14 @@ def test_wall_suite_times_the_service_with_the_clients_clock(tmp_path):
     for row in rows:  # the server's own figures are under the client's
         assert float(row["compute_ms"]) <= float(row["server_wall_ms"]) <= float(row["client_ms"])
     assert "## Budgets in the caller's wall time" in build(tmp_path, None)
+
+
+def test_refine_ablation_switches_gates_off_and_back():
+    from benchmarks.refine_ablation import switched_off
+    from service.solvers import refine as module
+
+    real = module.fewer_trips_pays
+    with switched_off(("fewer_trips_pays", "pyvrp_pass_first_pays")):
+        assert module.fewer_trips_pays(None, 0.0, []) is False
+        assert module.pyvrp_pass_first_pays(None, 0.0) is False
+    assert module.fewer_trips_pays is real
