@@ -56,12 +56,7 @@ def refine(
         setup = pyvrp_setup(instance, seed)
         start = order_trips(instance, trips)
         passed = order_trips(instance, local_search_pass(setup, instance, start))
-        better = (
-            passed
-            if trips_mission_time_s(instance, passed) < trips_mission_time_s(instance, start)
-            else start
-        )
-        return _then_pyvrp(instance, better, deadline, seed, patience_s, setup)
+        return _then_pyvrp(instance, _shorter(instance, passed, start), deadline, seed, patience_s, setup)
     search_deadline = _local_search_deadline(instance, deadline, method)
     if search_deadline is None:  # decided once: PyVRP alone, not checked again a moment later
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s, worthwhile=True)
@@ -149,10 +144,7 @@ def refine_with_pyvrp(
     )
     if run.trips is None:
         return seed_trips
-    found = order_trips(instance, run.trips)
-    if trips_mission_time_s(instance, found) < trips_mission_time_s(instance, seed_trips):
-        return found
-    return seed_trips
+    return _shorter(instance, order_trips(instance, run.trips), seed_trips)
 
 
 def pyvrp_overrun_s(n_points: int) -> float:
@@ -271,8 +263,7 @@ def _better_of_one_trip_fewer(
     )
     if run.trips is None:
         return trips
-    found = order_trips(instance, run.trips)
-    return found if trips_mission_time_s(instance, found) < trips_mission_time_s(instance, trips) else trips
+    return _shorter(instance, order_trips(instance, run.trips), trips)
 
 
 def _better_of_a_cold_start(
@@ -293,7 +284,12 @@ def _better_of_a_cold_start(
     if run.trips is None:
         return trips
     cold = order_trips(instance, run.trips)
-    return cold if trips_mission_time_s(instance, cold) < trips_mission_time_s(instance, trips) else trips
+    return _shorter(instance, cold, trips)
+
+
+def _shorter(instance: Instance, found: list[list[int]], trips: list[list[int]]) -> list[list[int]]:
+    """`found` when its mission time is shorter than `trips`' (both ordered), else `trips`."""
+    return found if trips_mission_time_s(instance, found) < trips_mission_time_s(instance, trips) else trips
 
 
 __all__ = [
