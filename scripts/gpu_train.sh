@@ -10,7 +10,7 @@
 # OBJECTIVE (default both: POMO + imitation, IMITATION_BATCH instances a step) is the
 # phase's objective; with TEACHER=local_search the teachers' local search runs on the CPU in
 # the training process (0.2-0.6 s a step for 32 instances), so `rl` gets more steps a minute.
-# TEACHER (default labels, issue 29 item 2) is the imitation term's teacher: `labels` takes
+# TEACHER (default dagger, 1.11's teacher; issue 29 item 2) is the imitation term's teacher: `labels` takes
 # its instances and trips from the PyVRP label set in LABEL_DIR (`uav-route label`; data/ is
 # git-ignored, so the device call must carry it, about 0.3 MB a 200-instance shard:
 #   device run: bash scripts/gpu_train.sh    carry ["data/labels/v1"]
@@ -32,7 +32,7 @@ export MINUTES=${MINUTES:-7} ROLLOUT_BUDGET=${ROLLOUT_BUDGET:-12800} MAX_ROLLOUT
 export LR=${LR:-5e-5} N_MIN=${N_MIN:-20} N_MAX=${N_MAX:-200} LEADER_COEF=${LEADER_COEF:-8}
 export FIRST_STEP_TARGET=${FIRST_STEP_TARGET:-expected} FIRST_STEP_COEF=${FIRST_STEP_COEF:-1.0}
 export OBJECTIVE=${OBJECTIVE:-both} IMITATION_BATCH=${IMITATION_BATCH:-256} IMITATION_COEF=${IMITATION_COEF:-0.2}
-export TEACHER=${TEACHER:-labels} LABEL_DIR=${LABEL_DIR:-data/labels/v1} LABEL_SYMMETRIES=${LABEL_SYMMETRIES:-8}
+export TEACHER=${TEACHER:-dagger} LABEL_DIR=${LABEL_DIR:-data/labels/v1} LABEL_SYMMETRIES=${LABEL_SYMMETRIES:-8}
 export KEEP_EPOCHS=${KEEP_EPOCHS:-1} DAGGER_WORKERS=${DAGGER_WORKERS:-12}
 if [ "$TEACHER" = labels ] && [ ! -f "$LABEL_DIR/manifest.json" ]; then
     echo "gpu_train.sh: TEACHER=labels needs a label set in $LABEL_DIR (carry it, or TEACHER=local_search)" >&2
