@@ -1,8 +1,8 @@
 """`python -m benchmarks.refine_ablation`: the refinement's large-instance steps switched off
 one at a time, on seeded instances outside the benchmark's.
 
-Every variant plans the same instance back to back: Clarke-Wright, then `refine` ("auto") to a
-deadline of 0.97 x the budget less 4 ms from the call (about the planner's own reserve). The
+Every variant plans the same instance back to back: Clarke-Wright, then `refine` ("auto") to
+the budget less the planner's own reserve (`TIMING.plan_reserve_ms`), from the call. The
 variants switch off the steps `service.solvers.refine` takes on large instances:
 
 - `shipped`: as the service runs;
@@ -27,6 +27,7 @@ from benchmarks.instances import make_instance
 from service.core.trips import trips_mission_time_s
 from service.solvers import refine as refine_module
 from service.solvers.clarke_wright import clarke_wright_trips
+from service.timing import TIMING
 
 VARIANTS = {
     "shipped": (),
@@ -52,7 +53,7 @@ def switched_off(gates):
 def plan_s(instance, budget_ms: float, gates) -> tuple[float, float]:
     """(mission time in s, wall time in ms) of Clarke-Wright + refine with `gates` off."""
     began = time.perf_counter()
-    deadline = began + budget_ms * 0.97e-3 - 0.004
+    deadline = began + (budget_ms - TIMING.plan_reserve_ms(instance.n_points, budget_ms)) / 1000.0
     with switched_off(gates):
         trips = refine_module.refine(instance, clarke_wright_trips(instance), deadline, method="auto")
     return trips_mission_time_s(instance, trips), (time.perf_counter() - began) * 1000.0

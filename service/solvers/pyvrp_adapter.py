@@ -208,8 +208,7 @@ def pyvrp_setup(instance: Instance, seed: int = 0, num_neighbours: int = NUM_NEI
 def local_search_pass(setup: PyvrpSetup, instance: Instance, trips) -> list[list[int]]:
     """One exhaustive pass of PyVRP's local search (the set-up's neighbours and operators, only
     feasible moves) from `trips`: its trips when they are feasible in metres, else `trips`.
-    It cannot be cut short: about 0.05 ms a point from Clarke-Wright at n = 500, up to
-    0.08 ms at n = 1000."""
+    It cannot be cut short; its time is predicted by `TIMING.pyvrp_pass_first_per_point_ms`."""
     penalties = PenaltyManager(setup.params.penalty.midpoint_penalties(setup.data), setup.params.penalty)
     found = setup.ls(trips_solution(setup.data, trips), penalties.max_cost_evaluator(), exhaustive=True)
     if not found.is_feasible() or found.num_clients() != instance.n_points:

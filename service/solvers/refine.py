@@ -2,11 +2,12 @@
 
 `refine` improves feasible trips until a deadline with one of `REFINE_METHODS`:
 "numpy" (our local search), "pyvrp" (PyVRP seeded with the trips) or "auto" (both:
-our search first, then PyVRP for the time left; with a long budget PyVRP first runs once
-from its own start, and on large instances first once with a trip fewer). Every timing
-figure used here (PyVRP's set-up, how long before the deadline its search must stop, when a
-cold start or a search for a trip fewer pays) is read from `service.timing.TIMING`, where it
-is recorded with its measurement.
+our search first, then PyVRP for the time left; on large instances one exhaustive pass of
+PyVRP's local search in our search's place when it fits; with a long budget PyVRP first runs
+once from its own start, otherwise on large instances first once with a trip fewer). Every
+timing figure used here (PyVRP's set-up and pass, how long before the deadline its search
+must stop, when a cold start or a search for a trip fewer pays) is read from
+`service.timing.TIMING`, where it is recorded with its measurement.
 """
 
 from __future__ import annotations
