@@ -35,7 +35,7 @@ from benchmarks.instances import SIDE_M, make_instance
 from service.core.evaluate import evaluate_route
 from service.core.features import normalised_trip_range
 from service.planning.auto import choice_fits
-from service.planning.value_table import CHOICES, CLASSICAL
+from service.planning.value_table import CHOICES, CLASSICAL, ValueTable, pick
 from service.timing import TIMING, Budget
 
 INDEX_OFFSET = 5000
@@ -129,7 +129,22 @@ def add_gaps(rows: list[dict]) -> None:
             row[gap] = "" if value == "" else round((float(value) / best[row["instance"]] - 1.0) * 100.0, 4)
 
 
-def table_entry(rows: list[dict], budgets_ms, files_sha256: dict, command: str) -> dict:
+def lead_se_pct(mine: list[dict], classical: list[dict]) -> float | None:
+    """The standard error (%) of the mean per-instance lead of `mine` over `classical` (their
+    gap_pct rows of one band and budget, or of the start alone); None without two instances
+    measured by both."""
+    theirs = {r["instance"]: r["gap_pct"] for r in classical if r["gap_pct"] != ""}
+    leads = [
+        theirs[r["instance"]] - r["gap_pct"] for r in mine if r["gap_pct"] != "" and r["instance"] in theirs
+    ]
+    if len(leads) < 2:
+        return None
+    return round(statistics.stdev(leads) / len(leads) ** 0.5, 3)
+
+
+def table_entry(
+    rows: list[dict], budgets_ms, files_sha256: dict, command: str, measured_at: str | None = None
+) -> dict:
     """The manifest's `decoding_value` entry (see service/planning/value_table.py)."""
     cells: dict[tuple[str, int], list[dict]] = defaultdict(list)
     for row in rows:
@@ -138,16 +153,25 @@ def table_entry(rows: list[dict], budgets_ms, files_sha256: dict, command: str) 
     for (band, n), cell in cells.items():
         instances = sorted({r["instance"] for r in cell})
         ranges = [r["range_norm"] for r in cell]
+        by_choice = {choice: [r for r in cell if r["choice"] == choice] for choice in CHOICES}
+        by_budget = defaultdict(list)  # (choice, budget label) -> its rows
+        for r in cell:
+            by_budget[(r["choice"], r["budget"])].append(r)
+
+        def at(choice: str, label: str, rows_of=by_budget) -> list[dict]:
+            return rows_of[(choice, label)]
+
         choices = {}
-        for choice in CHOICES:
-            mine = [r for r in cell if r["choice"] == choice]
+        for choice, mine in by_choice.items():
             start = [r for r in mine if r["budget"] == "start" and r["gap_pct"] != ""]
-            refined = []
+            refined, refined_se = [], []
             for b in budgets_ms:
-                at = [r for r in mine if r["budget"] == f"{b:g}"]
+                rows_b = at(choice, f"{b:g}")
                 # a budget counts only when the choice ran on every instance of the band
-                ok = len(at) == len(instances) and all(r["gap_pct"] != "" for r in at)
-                refined.append(round(statistics.fmean(r["gap_pct"] for r in at), 3) if ok else None)
+                ok = len(rows_b) == len(instances) and all(r["gap_pct"] != "" for r in rows_b)
+                refined.append(round(statistics.fmean(r["gap_pct"] for r in rows_b), 3) if ok else None)
+                own = ok and choice != CLASSICAL
+                refined_se.append(lead_se_pct(rows_b, at(CLASSICAL, f"{b:g}")) if own else None)
             decoded = [r for r in start if r["decode_gap_pct"] != ""]
             choices[choice] = {
                 "start_ms": round(statistics.median(r["wall_ms"] for r in start), 2) if start else None,
@@ -159,6 +183,10 @@ def table_entry(rows: list[dict], budgets_ms, files_sha256: dict, command: str) 
                     round(statistics.fmean(r["decode_gap_pct"] for r in decoded), 3) if decoded else None
                 ),
                 "refined_gap_pct": refined,
+                "start_lead_se_pct": (
+                    lead_se_pct(start, at(CLASSICAL, "start")) if start and choice != CLASSICAL else None
+                ),
+                "refined_lead_se_pct": refined_se,
             }
         bands.append(
             {
@@ -172,13 +200,14 @@ def table_entry(rows: list[dict], budgets_ms, files_sha256: dict, command: str) 
         )
     return {
         "command": command,
-        "measured_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "measured_at": measured_at or time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "files_sha256": files_sha256,
         "measure": (
             "gap_pct: mean over the band's instances of mission time / the best found for that "
             "instance by any choice at any budget - 1, in %; start_*: the choice's start alone; "
             "refined_gap_pct: through auto's path at each of budgets_ms (null: the cost model said "
-            "it does not fit)"
+            "it does not fit); *_lead_se_pct: the standard error of the choice's per-instance lead "
+            "over classical (classical's gap - its own) on the same instances"
         ),
         "budgets_ms": list(budgets_ms),
         "bands": bands,
@@ -186,36 +215,45 @@ def table_entry(rows: list[dict], budgets_ms, files_sha256: dict, command: str) 
 
 
 def picks_markdown(entry: dict) -> list[str]:
-    """What the table makes `auto` pick per band and budget (the lowest measured gap), against
-    `classical` (auto with the policy switched off) on the same instances."""
+    """What the table makes `auto` pick per band and budget (`value_table.pick`, every measured
+    choice taken to fit), against `classical` (auto with the policy switched off)."""
+    table = ValueTable.from_entry(entry)
     budgets = entry["budgets_ms"]
     lines = [
-        "**auto's pick per band and budget (lowest measured gap) against the classical start "
-        "(auto with the policy off), gaps in %; policy lead = classical - pick**",
+        "**auto's pick per band and budget (the lowest measured gap; a policy choice only when its "
+        "lead over classical exceeds its standard error) against the classical start (auto with the "
+        "policy off), gaps in %; policy lead = classical - pick; [passed over: a lower mean within "
+        "its standard error]**",
         "",
         "| trips | n | " + " | ".join(f"{b:g} ms" for b in budgets) + " |",
         "|---|---:|" + "---|" * len(budgets),
     ]
-    leads = []
-    for band in entry["bands"]:
+    leads, passed_over = [], 0
+    for band in table.bands:
         cells = []
-        for i in range(len(budgets)):
-            gaps = {
-                c: v["refined_gap_pct"][i]
-                for c, v in band["choices"].items()
-                if v["refined_gap_pct"][i] is not None
-            }
-            classical = gaps.get(CLASSICAL)
-            if not gaps or classical is None:
+        for b in table.budgets_ms:
+            fitting = [e for c in CHOICES if (e := table.expected(band, c, b, True)) is not None]
+            classical = next((e for e in fitting if e.choice == CLASSICAL), None)
+            if classical is None:
                 cells.append("-")
                 continue
-            pick = min(gaps, key=lambda c: (gaps[c], CHOICES.index(c)))
-            lead = classical - gaps[pick]
-            leads.append((band["n"], budgets[i], pick != CLASSICAL, lead))
-            cells.append(f"{pick} {gaps[pick]:.2f} vs {classical:.2f} ({lead:+.2f})")
-        lines.append(f"| {band['band']} | {band['n']} | " + " | ".join(cells) + " |")
+            best, within_noise = pick(fitting)
+            lead = classical.gap_pct - best.gap_pct
+            leads.append((band.n, b, best.choice != CLASSICAL, lead))
+            text = f"{best.choice} {best.gap_pct:.2f} vs {classical.gap_pct:.2f} ({lead:+.2f})"
+            if within_noise:
+                passed_over += 1
+                top = min(within_noise, key=lambda e: e.gap_pct)
+                text += f" [{top.choice} {top.gap_pct:.2f} ± {top.lead_se_pct:.2f}]"
+            cells.append(text)
+        lines.append(f"| {band.range_band} | {band.n} | " + " | ".join(cells) + " |")
     policy = sum(1 for _, _, is_policy, _ in leads if is_policy)
-    lines += ["", f"- the policy's decoding is the pick in {policy} of {len(leads)} band x budget cells"]
+    lines += [
+        "",
+        f"- the policy's decoding is the pick in {policy} of {len(leads)} band x budget cells; in "
+        f"{passed_over} a policy choice with a lower mean gap was passed over for a lead within its "
+        "standard error",
+    ]
     return lines
 
 
@@ -308,14 +346,19 @@ def plot(entry: dict, out: Path) -> Path | None:
     return path
 
 
-def rerender(out: Path) -> str:
-    """results.md again from table.json, keeping the header lines of the run that wrote it."""
+def rerender(out: Path, note: str | None = None) -> str:
+    """results.md again from table.json, keeping the header lines of the run that wrote it (those
+    before the first bold heading), `note` added to them as a line."""
     entry = json.loads((out / "table.json").read_text())
     header = []
     for line in (out / "results.md").read_text().splitlines():
-        if not line.strip():
+        if line.startswith("**"):
             break
         header.append(line)
+    while header and not header[-1].strip():
+        header.pop()
+    if note is not None:
+        header.append(note)
     markdown = results_markdown(entry, header)
     (out / "results.md").write_text(markdown)
     plot(entry, out)
@@ -512,7 +555,66 @@ def run_value(args: argparse.Namespace, out: Path, command: str, machine: str, v
     return 0
 
 
-if __name__ == "__main__":  # python -m benchmarks.decoding_value --rerender <out>
-    parser = argparse.ArgumentParser(description="re-render a value run's results.md from its table.json")
-    parser.add_argument("--rerender", required=True, type=Path)
-    print(rerender(parser.parse_args().rerender))
+NUMERIC = (
+    "n",
+    "range_norm",
+    "wall_ms",
+    "mission_s",
+    "decode_ms",
+    "decode_mission_s",
+    "gap_pct",
+    "decode_gap_pct",
+)
+
+
+def rows_of_raw(path: Path) -> list[dict]:
+    """The rows of a value run's raw.csv, numbers as numbers ("" stays "")."""
+    rows = []
+    with path.open() as f:
+        for row in csv.DictReader(f):
+            for key in NUMERIC:
+                if key in row and row[key] != "":
+                    row[key] = int(row[key]) if key == "n" else float(row[key])
+            rows.append(row)
+    return rows
+
+
+def rebuild(out: Path, record_in: Path | None = None) -> str:
+    """table.json again from the run's raw.csv (the table's figures are a function of the raw
+    rows; its command, files and measurement time are kept), then results.md and the plot; with
+    `record_in`, the table is stored in that manifest."""
+    previous = json.loads((out / "table.json").read_text())
+    rows = rows_of_raw(out / "raw.csv")
+    add_gaps(rows)
+    entry = table_entry(
+        rows,
+        previous["budgets_ms"],
+        previous["files_sha256"],
+        previous["command"],
+        previous.get("measured_at"),
+    )
+    entry["rebuilt_at"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    (out / "table.json").write_text(json.dumps(entry, indent=2) + "\n")
+    markdown = rerender(
+        out,
+        f"- table rebuilt from raw.csv at {entry['rebuilt_at']} (`python -m benchmarks.decoding_value "
+        f"--rebuild {out}`): its figures unchanged, the standard errors of the leads over classical added",
+    )
+    if record_in is not None:
+        record(record_in, entry)
+    return markdown
+
+
+if __name__ == "__main__":  # python -m benchmarks.decoding_value --rerender|--rebuild <out>
+    parser = argparse.ArgumentParser(description="a value run's table.json and results.md again")
+    what = parser.add_mutually_exclusive_group(required=True)
+    what.add_argument("--rerender", type=Path, help="results.md and the plot from table.json")
+    what.add_argument("--rebuild", type=Path, help="table.json from raw.csv, then --rerender")
+    parser.add_argument(
+        "--record-in", type=Path, default=None, help="with --rebuild: the manifest to store it in"
+    )
+    args = parser.parse_args()
+    if args.rebuild is not None:
+        print(rebuild(args.rebuild, args.record_in))
+    else:
+        print(rerender(args.rerender))

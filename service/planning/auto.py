@@ -17,8 +17,9 @@ to the deadline. Clarke-Wright + refinement answers instead:
 With a decoding-value table in the manifest (`service.planning.value_table`, measured for
 these ONNX files), the table decides instead (`plan_by_value`): among the choices whose
 predicted time fits (`choice_fits`), the one with the lowest expected gap for the request's
-size band, range band and budget runs; `classical` when that is Clarke-Wright (a choice,
-`fallback: false`), a fallback only when no policy decoding fits the budget.
+size band, range band and budget runs, a policy decoding only when its lead over Clarke-Wright
+exceeds its standard error (`value_table.pick`); `classical` when that is Clarke-Wright (a
+choice, `fallback: false`), a fallback only when no policy decoding fits the budget.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from service.inference.problems import RoutingBatch
 from service.planning.costs import CostModel
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, decoded_label, decoded_outcome, stage
-from service.planning.value_table import CHOICES, CLASSICAL, Expected, ValueTable, choice_strategy
+from service.planning.value_table import CHOICES, CLASSICAL, Expected, ValueTable, choice_strategy, pick
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.timing import TIMING, Budget
 
@@ -118,7 +119,7 @@ def plan_by_value(
     budget: Budget,
     options: PlanOptions,
 ) -> Outcome:
-    """The choice with the lowest expected gap among those that fit, run through `run_choice`."""
+    """The table's pick (`value_table.pick`) among the choices that fit, run through `run_choice`."""
     refine = options.refine is not False
     if not choice_fits(planner, batch, "greedy", available_ms, refine):  # the cheapest decoding
         return planner.fallback(
@@ -144,16 +145,19 @@ def plan_by_value(
             f"the budget ({available_ms:.1f} ms to plan) fits none of the policy's decodings "
             f"(predicted times, {band.label})",
         )
-    best = min(fitting, key=lambda e: e.gap_pct)  # ties: the earlier choice in CHOICES
+    best, within_noise = pick(fitting)
     runner_up = min((e for e in fitting if e is not best), key=lambda e: e.gap_pct, default=None)
-    reason = _value_reason(band, best, runner_up)
+    reason = _value_reason(band, best, runner_up, within_noise)
     return run_choice(planner, instance, batch, best.choice, budget, refine, options.seed, reason)
 
 
-def _value_reason(band, best: Expected, runner_up: Expected | None) -> str:
+def _value_reason(band, best: Expected, runner_up: Expected | None, within_noise: list[Expected]) -> str:
     text = f"decoding-value table ({band.label}): {best.choice} expected {best.gap_pct:+.2f} % at {best.at}"
     if runner_up is not None:
         text += f", next {runner_up.choice} {runner_up.gap_pct:+.2f} %"
+    if within_noise:
+        passed = ", ".join(f"{e.choice} {e.gap_pct:+.2f} ± {e.lead_se_pct:.2f} %" for e in within_noise)
+        text += f"; passed over, a lead within its standard error: {passed}"
     return text
 
 

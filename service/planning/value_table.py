@@ -13,7 +13,12 @@ instances per size band and range band and stores, under the manifest's `decodin
   the cost model said the choice does not fit that budget;
 
 each gap being mission time / the best found for that instance by any choice at any budget
-- 1. The table counts only with the sha256 of the ONNX files it was measured on.
+- 1; and per policy choice, the standard error of its lead over `classical` (the per-instance
+differences of the two gaps on the same instances), for the start and each budget. A policy
+choice is picked only when its mean lead over `classical` exceeds that standard error
+(`ValueTable.pick`): the table is measured on a few instances per band, and a pick inside its
+own noise spends decoding time the refinement then lacks. The table counts only with the
+sha256 of the ONNX files it was measured on.
 """
 
 from __future__ import annotations
@@ -55,6 +60,18 @@ class ChoiceValue:
     start_ms: float | None  # median wall time of the start alone
     start_gap_pct: float | None  # mean gap of the start alone (no refinement)
     refined_gap_pct: tuple[float | None, ...]  # mean gap refined, at the table's budgets_ms
+    # the standard error (%) of the lead over `classical` of the start alone and refined at each
+    # budget (None: not measured; 0 for `classical` itself and in tables recorded without it)
+    start_lead_se_pct: float | None = None
+    refined_lead_se_pct: tuple[float | None, ...] = ()
+
+    def lead_se_pct(self, at: int | None) -> float:
+        """The standard error of the lead at budget index `at` (None: the start alone)."""
+        if at is None:
+            se = self.start_lead_se_pct
+        else:
+            se = self.refined_lead_se_pct[at] if at < len(self.refined_lead_se_pct) else None
+        return 0.0 if se is None else se
 
 
 @dataclass(frozen=True)
@@ -81,6 +98,7 @@ class Expected:
     choice: str
     gap_pct: float
     at: str  # "start" or "<budget> ms"
+    lead_se_pct: float = 0.0  # the standard error of its lead over `classical` there
 
 
 @dataclass(frozen=True)
@@ -98,6 +116,12 @@ class ValueTable:
             (files.get(name) or {}).get("sha256") != h for name, h in measured_on.items()
         ):
             return None
+        return cls.from_entry(recorded)
+
+    @classmethod
+    def from_entry(cls, recorded: dict[str, Any]) -> ValueTable | None:
+        """The table of a `decoding_value` entry (whatever files it was measured on), or None
+        when it holds no budgets or bands."""
         budgets = tuple(float(b) for b in recorded.get("budgets_ms", ()))
         bands = []
         for entry in recorded.get("bands", ()):
@@ -106,6 +130,8 @@ class ValueTable:
                     figures.get("start_ms"),
                     figures.get("start_gap_pct"),
                     tuple(figures.get("refined_gap_pct") or (None,) * len(budgets)),
+                    figures.get("start_lead_se_pct"),
+                    tuple(figures.get("refined_lead_se_pct") or ()),
                 )
                 for name, figures in entry["choices"].items()
                 if name in CHOICES
@@ -148,7 +174,30 @@ class ValueTable:
         if value is None:
             return None
         if not refine:
-            return None if value.start_gap_pct is None else Expected(choice, value.start_gap_pct, "start")
+            if value.start_gap_pct is None:
+                return None
+            return Expected(choice, value.start_gap_pct, "start", value.lead_se_pct(None))
         at = max((i for i, b in enumerate(self.budgets_ms) if b <= budget_ms), default=0)
         gap = value.refined_gap_pct[at] if at < len(value.refined_gap_pct) else None
-        return None if gap is None else Expected(choice, gap, f"{self.budgets_ms[at]:g} ms")
+        if gap is None:
+            return None
+        return Expected(choice, gap, f"{self.budgets_ms[at]:g} ms", value.lead_se_pct(at))
+
+
+def pick(fitting: list[Expected]) -> tuple[Expected, list[Expected]]:
+    """The choice `auto` runs among `fitting` (expected gaps of the choices that fit, in CHOICES
+    order), and the policy choices passed over for a lead over `classical` within its standard
+    error. When `classical` is among them, a policy choice is eligible only when `classical`'s
+    gap exceeds its own by more than its `lead_se_pct`; the lowest gap of the eligible choices
+    and `classical` wins (ties: the earlier in CHOICES)."""
+    classical = next((e for e in fitting if e.choice == CLASSICAL), None)
+    if classical is None:
+        return min(fitting, key=lambda e: e.gap_pct), []
+    eligible, within_noise = [], []
+    for e in fitting:
+        if e.choice == CLASSICAL or classical.gap_pct - e.gap_pct > e.lead_se_pct:
+            eligible.append(e)
+        elif e.gap_pct < classical.gap_pct:
+            within_noise.append(e)
+    best = min(eligible, key=lambda e: e.gap_pct)
+    return best, [e for e in within_noise if e.gap_pct < best.gap_pct]
