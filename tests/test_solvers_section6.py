@@ -17,7 +17,7 @@ from service.core.trips import (
     trips_mission_time_s,
 )
 from service.solvers.clarke_wright import clarke_wright_trips
-from service.solvers.integer_metric import leg_matrix, range_units
+from service.solvers.integer_metric import leg_matrix, leg_matrix_of, range_units
 from service.solvers.local_search import _Search, local_search
 from service.solvers.refine import refine
 from service.solvers.search_moves import improving_moves
@@ -184,6 +184,18 @@ def test_integer_legs_carry_half_of_each_end_hover_rounded_up():
     nodes = [0, *trip, 0]
     assert legs_mm[nodes[:-1], nodes[1:]].sum() * 1e-3 >= energy_m(instance, [trip])[0]
     assert range_units(instance) * 1e-3 <= instance.max_trip_distance_m
+
+
+@pytest.mark.parametrize("hovers", [True, False])
+def test_legs_from_the_cached_metre_matrix_equal_those_from_the_coordinates(hovers):
+    rng = np.random.default_rng(5)
+    points = rng.uniform(-5000.0, 5000.0, (300, 2))
+    hover_s = rng.uniform(0.0, 120.0, 300) if hovers else None
+    instance = Instance.build([0.0, 0.0], points, charger=CHARGERS["paper"], hover_s=hover_s)
+    metres = instance.distance_matrix_m.copy()
+    legs_mm = leg_matrix(instance)
+    assert np.array_equal(legs_mm, leg_matrix_of(instance.coords_m, instance.hover_m if hovers else None))
+    assert np.array_equal(instance.distance_matrix_m, metres)  # the cached matrix is left as it was
 
 
 # --- a hand-made case: the hovers split a trip ------------------------------------------------

@@ -22,10 +22,11 @@ UNIT_M = 1e-3  # one millimetre
 
 def leg_matrix(instance: Instance, unit_m: float = UNIT_M) -> np.ndarray:
     """(n+1, n+1) int64 leg lengths d' in `unit_m` (task hovers included), each rounded up;
-    0 on the diagonal."""
-    return leg_matrix_of(
-        instance.coords_m, instance.hover_m if instance.hover_s is not None else None, unit_m
-    )
+    0 on the diagonal. From the instance's metre matrix (`Instance.distance_matrix_m`, cached:
+    Clarke-Wright and our search have usually built it), 2-3 ms at n = 1000 instead of 9-13
+    from the coordinates; the same values as `leg_matrix_of` its coordinates."""
+    hover_m = instance.hover_m if instance.hover_s is not None else None
+    return legs_of_distances(instance.distance_matrix_m, hover_m, unit_m)
 
 
 def leg_matrix_of(
@@ -39,11 +40,22 @@ def leg_matrix_of(
     dy *= dy
     d += dy
     np.sqrt(d, out=d)
+    return legs_of_distances(d, hover_m, unit_m, scratch=True)
+
+
+def legs_of_distances(
+    distance_m: np.ndarray, hover_m: np.ndarray | None = None, unit_m: float = UNIT_M, scratch: bool = False
+) -> np.ndarray:
+    """(m, m) int64 legs in `unit_m`, rounded up, of a metre matrix and the nodes' hovers as
+    distance (None: none); `scratch`: `distance_m` may be overwritten."""
+    d = distance_m if scratch else None
     if hover_m is not None:
         half = 0.5 * np.asarray(hover_m, dtype=np.float64)
-        d += np.add.outer(half, half)
+        d = np.add(distance_m, np.add.outer(half, half), out=d)
         np.fill_diagonal(d, 0.0)
-    d /= unit_m
+        np.divide(d, unit_m, out=d)
+    else:
+        d = np.divide(distance_m, unit_m, out=d)
     np.ceil(d, out=d)
     return d.astype(np.int64)
 
