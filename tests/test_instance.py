@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from service.core import ChargerParams, Instance, InstanceError
+from service.core.instance import pairwise_distance_m
 
 
 def test_no_points():
@@ -58,3 +59,18 @@ def test_normalised_trip_range_is_the_range_over_the_farthest_point():
     at_base = Instance.build([5.0, 5.0], [[5.0, 5.0]])
     assert normalised_trip_range(at_base) == at_base.max_trip_distance_m
     assert policy_frame(at_base).range_norm == at_base.max_trip_distance_m
+
+
+def test_the_distance_matrix_of_a_3_4_5_triangle():
+    d = pairwise_distance_m(np.array([[0.0, 0.0], [3.0, 4.0], [6.0, 8.0]]))
+    assert d.tolist() == [[0.0, 5.0, 10.0], [5.0, 0.0, 5.0], [10.0, 5.0, 0.0]]
+
+
+def test_the_distance_matrix_is_sqrt_dx2_plus_dy2_to_the_bit():
+    # the same float operations in the same order as the per-pair formula, so every mission
+    # time built on it is unchanged
+    coords = np.random.default_rng(7).uniform(-7000.0, 7000.0, (300, 2))
+    diff = coords[:, None, :] - coords[None, :, :]
+    per_pair = np.sqrt(diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1])
+    assert np.array_equal(pairwise_distance_m(coords), per_pair)
+    assert np.allclose(pairwise_distance_m(coords), np.hypot(diff[..., 0], diff[..., 1]), rtol=1e-15, atol=0)

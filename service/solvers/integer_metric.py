@@ -15,16 +15,16 @@ import math
 
 import numpy as np
 
-from service.core.instance import Instance
+from service.core.instance import Instance, pairwise_distance_m
 
 UNIT_M = 1e-3  # one millimetre
 
 
 def leg_matrix(instance: Instance, unit_m: float = UNIT_M) -> np.ndarray:
     """(n+1, n+1) int64 leg lengths d' in `unit_m` (task hovers included), each rounded up;
-    0 on the diagonal. From the instance's metre matrix (`Instance.distance_matrix_m`, cached:
-    Clarke-Wright and our search have usually built it), 2-3 ms at n = 1000 instead of 9-13
-    from the coordinates; the same values as `leg_matrix_of` its coordinates."""
+    0 on the diagonal. From the instance's metre matrix (`Instance.distance_matrix_m`, built
+    once and kept: our search and the evaluator use it too); the same values as `leg_matrix_of`
+    its coordinates."""
     hover_m = instance.hover_m if instance.hover_s is not None else None
     return legs_of_distances(instance.distance_matrix_m, hover_m, unit_m)
 
@@ -33,14 +33,7 @@ def leg_matrix_of(
     coords_m: np.ndarray, hover_m: np.ndarray | None = None, unit_m: float = UNIT_M
 ) -> np.ndarray:
     """`leg_matrix` of arbitrary nodes `coords_m` (m, 2) with their hovers as distance (None: none)."""
-    x, y = coords_m[:, 0], coords_m[:, 1]
-    d = np.subtract.outer(x, x)
-    d *= d
-    dy = np.subtract.outer(y, y)
-    dy *= dy
-    d += dy
-    np.sqrt(d, out=d)
-    return legs_of_distances(d, hover_m, unit_m, scratch=True)
+    return legs_of_distances(pairwise_distance_m(coords_m), hover_m, unit_m, scratch=True)
 
 
 def legs_of_distances(
