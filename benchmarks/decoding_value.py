@@ -154,24 +154,20 @@ def table_entry(
         instances = sorted({r["instance"] for r in cell})
         ranges = [r["range_norm"] for r in cell]
         by_choice = {choice: [r for r in cell if r["choice"] == choice] for choice in CHOICES}
-        by_budget = defaultdict(list)  # (choice, budget label) -> its rows
+        at = defaultdict(list)  # (choice, budget label) -> its rows
         for r in cell:
-            by_budget[(r["choice"], r["budget"])].append(r)
-
-        def at(choice: str, label: str, rows_of=by_budget) -> list[dict]:
-            return rows_of[(choice, label)]
-
+            at[(r["choice"], r["budget"])].append(r)
         choices = {}
         for choice, mine in by_choice.items():
             start = [r for r in mine if r["budget"] == "start" and r["gap_pct"] != ""]
             refined, refined_se = [], []
             for b in budgets_ms:
-                rows_b = at(choice, f"{b:g}")
+                rows_b = at[(choice, f"{b:g}")]
                 # a budget counts only when the choice ran on every instance of the band
                 ok = len(rows_b) == len(instances) and all(r["gap_pct"] != "" for r in rows_b)
                 refined.append(round(statistics.fmean(r["gap_pct"] for r in rows_b), 3) if ok else None)
                 own = ok and choice != CLASSICAL
-                refined_se.append(lead_se_pct(rows_b, at(CLASSICAL, f"{b:g}")) if own else None)
+                refined_se.append(lead_se_pct(rows_b, at[(CLASSICAL, f"{b:g}")]) if own else None)
             decoded = [r for r in start if r["decode_gap_pct"] != ""]
             choices[choice] = {
                 "start_ms": round(statistics.median(r["wall_ms"] for r in start), 2) if start else None,
@@ -184,7 +180,7 @@ def table_entry(
                 ),
                 "refined_gap_pct": refined,
                 "start_lead_se_pct": (
-                    lead_se_pct(start, at(CLASSICAL, "start")) if start and choice != CLASSICAL else None
+                    lead_se_pct(start, at[(CLASSICAL, "start")]) if start and choice != CLASSICAL else None
                 ),
                 "refined_lead_se_pct": refined_se,
             }
