@@ -248,6 +248,9 @@ def test_metrics_exposition(client):
     assert metric_value(client, "uav_route_rejected_requests_total", reason="malformed_json") >= 1
     assert metric_value(client, "uav_route_request_duration_seconds_count", status="200") >= 1
     assert metric_value(client, "uav_route_requests_in_flight") == 0
+    if client.get("/readyz").json()["planner"] == "learned":  # the model shipped in checkpoints/
+        pace = metric_value(client, "uav_route_cost_model_pace")
+        assert pace == client.app.state.planner.planner.costs.pace and 0.25 <= pace <= 4.0
 
 
 def test_openapi_file_matches_the_app(client):

@@ -95,6 +95,13 @@ class Metrics:
             registry=reg,
             multiprocess_mode="livemin",
         )
+        self.cost_model_pace = Gauge(
+            "uav_route_cost_model_pace",
+            "How much slower (> 1) or faster (< 1) decoding and Clarke-Wright run now than when "
+            "the cost model was calibrated at warm-up (the learned planner's running estimate)",
+            registry=reg,
+            multiprocess_mode="liveall",
+        )
         self.model_info = Gauge(
             "uav_route_model_info",
             "The serving model (value 1)",

@@ -219,6 +219,9 @@ def _route(
     metrics.inference_duration.labels(strategy=strategy).observe(decoding.compute_ms / 1000.0)
     if wall_ms > budget_ms:  # the caller's budget, counted from the request's arrival
         metrics.budget_misses.labels(strategy=strategy).inc()
+    costs = getattr(state.planner, "costs", None)
+    if costs is not None:
+        metrics.cost_model_pace.set(costs.pace)
     cause = checked.fallback_cause or ("planner" if decoding.fallback else None)
     if cause is not None:
         metrics.fallbacks.labels(cause=cause).inc()

@@ -1,9 +1,12 @@
 """The decoding cost model: predicted wall times of the policy's encoder, decoder steps and
-Clarke-Wright on this process, measured at warm-up (`calibrate`), that `auto` plans with."""
+Clarke-Wright on this process, measured at warm-up (`calibrate`) and kept in pace with the
+machine by the plans' own timings (`CostModel.observe`), that `auto` plans with."""
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,6 +15,7 @@ from service.core.instance import Instance
 from service.inference.decoding import BeamSearch, DecodeContext, Greedy, Multistart, Sampling
 from service.inference.onnx_policy import OnnxPolicy
 from service.inference.problems import RoutingBatch
+from service.planning.result import Stage
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.timing import TIMING
 
@@ -22,9 +26,15 @@ _DEFAULTS = TIMING.cost_model_defaults
 class CostModel:
     """Predicted wall times (ms) of decoding on this process, fitted by `calibrate` at warm-up.
 
-    encoder_ms = e0 + e1 * rows * nodes + e2 * rows * nodes^2
-    step_ms    = s0 + s1 * rows * nodes          (one decoder call plus the numpy step)
-    clarke_wright_ms = c0 + c1 * n. Defaults: the timing model's `cost_model_defaults`.
+    encoder_ms = pace * (e0 + e1 * rows * nodes + e2 * rows * nodes^2)
+    step_ms    = pace * (s0 + s1 * rows * nodes)    (one decoder call plus the numpy step)
+    clarke_wright_ms = pace * c0 * n^c1. Defaults: the timing model's `cost_model_defaults`.
+
+    `pace` is how much slower (> 1) or faster (< 1) this process runs now than when the model
+    was fitted: a running mean, in logarithms, of observed over fitted times of the plans' own
+    Clarke-Wright runs (`observe`; the timing model's `cost_model_pace`). A model fitted while
+    the machine was busy so comes back to the idle machine's times once it is idle, and the
+    other way round.
     """
 
     encoder: tuple[float, float, float] = _DEFAULTS.encoder_ms
@@ -33,21 +43,80 @@ class CostModel:
     steps_per_point: float = _DEFAULTS.steps_per_point  # greedy rollout length / n for this model
     clarke_wright: tuple[float, float] = _DEFAULTS.clarke_wright_ms
     calibrated: bool = False
+    pace: float = 1.0
+    observations: int = 0
 
     def cw_ms(self, n_points: int) -> float:
-        return self.clarke_wright[0] + self.clarke_wright[1] * n_points
+        return self.pace * self._cw_fitted_ms(n_points)
 
     def encoder_ms(self, rows: int, nodes: int) -> float:
-        e0, e1, e2 = self.encoder
-        return e0 + e1 * rows * nodes + e2 * rows * nodes * nodes
+        return self.pace * self._encoder_fitted_ms(rows, nodes)
 
     def step_ms(self, rows: int, nodes: int) -> float:
         s0, s1 = self.step
-        return s0 + s1 * rows * nodes
+        return self.pace * (s0 + s1 * rows * nodes)
+
+    def step_fixed_ms(self) -> float:
+        """The part of a decoder step that does not grow with rows x nodes."""
+        return self.pace * self.step[0]
+
+    def step_per_row_node_ms(self) -> float:
+        """What each row x node adds to a decoder step."""
+        return self.pace * self.step[1]
 
     def greedy_ms(self, groups: int, nodes: int) -> float:
+        return self.pace * self._greedy_fitted_ms(groups, nodes)
+
+    def observe(self, stages: Iterable[Stage], n_points: int) -> None:
+        """Move `pace` towards what one plan's Clarke-Wright run on `n_points` points took
+        against the fitted model (`clarke_wright_ratio`)."""
+        ratio = self.clarke_wright_ratio(stages, n_points)
+        if ratio is None:
+            return
+        settings = TIMING.cost_model_pace
+        log_pace = (1.0 - settings.weight) * math.log(self.pace) + settings.weight * math.log(ratio)
+        self.pace = min(max(math.exp(log_pace), settings.min), settings.max)
+        self.observations += 1
+
+    def clarke_wright_ratio(self, stages: Iterable[Stage], n_points: int) -> float | None:
+        """Observed over fitted time of a plan's Clarke-Wright run (within the timing model's
+        `max_step` either way); None without one, or where the model puts it under
+        `min_predicted_ms` (shorter runs are mostly timer and cache noise).
+
+        Clarke-Wright is the probe because nearly every plan runs it and its fit is unbiased
+        (measured the same way, at sizes 100-1000, and rebased on the warm-up's own plans by
+        `rebase_clarke_wright`); the decoding fits carry deliberate margins (the steps per
+        point, the many-row steps), so their own timings would pull the pace below 1 on an
+        unchanged machine."""
+        settings = TIMING.cost_model_pace
+        fitted = self._cw_fitted_ms(n_points)
+        if fitted < settings.min_predicted_ms:
+            return None
+        for item in stages:
+            if item.name == "clarke-wright" and item.ms > 0.0:
+                return min(max(item.ms / fitted, 1.0 / settings.max_step), settings.max_step)
+        return None
+
+    def rebase_clarke_wright(self, ratios: list[float]) -> None:
+        """Scale the Clarke-Wright fit by the geometric mean of `ratios` (what it took inside
+        the warm-up's plans, after a decoding, against the fit's runs alone), so that the pace
+        starts at 1 for plans like them."""
+        if ratios:
+            c0, c1 = self.clarke_wright
+            self.clarke_wright = (c0 * math.exp(float(np.mean(np.log(ratios)))), c1)
+
+    def _cw_fitted_ms(self, n_points: int) -> float:
+        c0, c1 = self.clarke_wright
+        return c0 * max(n_points, 1) ** c1
+
+    def _encoder_fitted_ms(self, rows: int, nodes: int) -> float:
+        e0, e1, e2 = self.encoder
+        return e0 + e1 * rows * nodes + e2 * rows * nodes * nodes
+
+    def _greedy_fitted_ms(self, groups: int, nodes: int) -> float:
+        s0, s1 = self.step
         steps = self.steps_per_point * (nodes - 1) + 2
-        return self.encoder_ms(groups, nodes) + steps * self.step_ms(groups, nodes)
+        return self._encoder_fitted_ms(groups, nodes) + steps * (s0 + s1 * groups * nodes)
 
 
 def _timed(fn, repeats: int = 3) -> float:
@@ -105,15 +174,17 @@ def calibrate(policy: OnnxPolicy, rng: np.random.Generator | None = None) -> Cos
     decoded = BeamSearch(32).decode(context)
     beam_step_ms = (time.perf_counter() - t0) * 1000.0 / (n + len(decoded.trips))
     plain = step[0] + step[1] * 32 * (n + 1)
-    # Clarke-Wright: linear in n over the sizes the service sees
-    cw_x, cw_y = [], []
-    for n in (100, 400):
-        inst = instance(n)
-        cw_x.append([1.0, n])
-        cw_y.append(_timed(lambda i=inst: clarke_wright_trips(i), repeats=2))
-    clarke_wright = _nonnegative_fit(np.array(cw_x), np.array(cw_y))
+    # Clarke-Wright: c0 * n^c1, fitted in logarithms over the sizes where it takes a millisecond
+    # or more (a line through n = 100 and 400 under-predicts n = 1000 by a quarter); the pace's
+    # probe (`CostModel.observe`)
+    sizes = (100, 300, 1000)
+    cw_ms = []
+    for n in sizes:  # a fresh instance each run: an instance keeps its distance matrix
+        fresh = iter([instance(n) for _ in range(3)])
+        cw_ms.append(_timed(lambda f=fresh: clarke_wright_trips(next(f)), repeats=3))
+    slope, intercept = np.polyfit(np.log(sizes), np.log(cw_ms), 1)
     return CostModel(
-        clarke_wright=(float(clarke_wright[0]), float(clarke_wright[1])),
+        clarke_wright=(float(math.exp(intercept)), float(slope)),
         encoder=(float(encoder[0]), float(encoder[1]), float(encoder[2])),
         step=(float(step[0]), float(step[1])),
         beam_factor=float(max(1.0, beam_step_ms / plain)),

@@ -38,6 +38,17 @@ class CostModelDefaults:
 
 
 @dataclass(frozen=True)
+class CostModelPace:
+    """How the cost model's pace follows observed times (service/planning/costs.py)."""
+
+    weight: float
+    max_step: float
+    min: float
+    max: float
+    min_predicted_ms: float
+
+
+@dataclass(frozen=True)
 class TimingModel:
     version: str
     plan_overrun: LinearMs
@@ -66,6 +77,7 @@ class TimingModel:
     search_rollout_steps_factor: float
     calibration_rollout_steps_factor: float
     cost_model_defaults: CostModelDefaults
+    cost_model_pace: CostModelPace
 
     def plan_reserve_ms(self, n_points: int, budget_ms: float) -> float:
         """What the planner keeps back from its deadline for the plan's own overrun."""
@@ -137,6 +149,9 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
             beam_factor=float(costs["beam_factor"]),
             steps_per_point=float(costs["steps_per_point"]),
             clarke_wright_ms=tuple(costs["clarke_wright_ms"]),
+        ),
+        cost_model_pace=CostModelPace(
+            **{k: float(v) for k, v in c["cost_model_pace"].items() if k != "measured"}
         ),
     )
 
