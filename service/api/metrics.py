@@ -97,8 +97,8 @@ class Metrics:
         )
         self.cost_model_pace = Gauge(
             "uav_route_cost_model_pace",
-            "How much slower (> 1) or faster (< 1) decoding and Clarke-Wright run now than when "
-            "the cost model was calibrated at warm-up (the learned planner's running estimate)",
+            "Wall over planning-thread CPU time of recent plans (above 1: the cores are shared); "
+            "the learned planner's predicted decoding times scale with it",
             registry=reg,
             multiprocess_mode="liveall",
         )

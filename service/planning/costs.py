@@ -1,12 +1,12 @@
 """The decoding cost model: predicted wall times of the policy's encoder, decoder steps and
-Clarke-Wright on this process, measured at warm-up (`calibrate`) and kept in pace with the
-machine by the plans' own timings (`CostModel.observe`), that `auto` plans with."""
+Clarke-Wright on this process, that `auto` plans with: CPU times measured at warm-up
+(`calibrate`) times the share of a core the planning thread gets now (`CostModel.pace`,
+followed plan by plan)."""
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +15,6 @@ from service.core.instance import Instance
 from service.inference.decoding import BeamSearch, DecodeContext, Greedy, Multistart, Sampling
 from service.inference.onnx_policy import OnnxPolicy
 from service.inference.problems import RoutingBatch
-from service.planning.result import Stage
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.timing import TIMING
 
@@ -24,17 +23,18 @@ _DEFAULTS = TIMING.cost_model_defaults
 
 @dataclass
 class CostModel:
-    """Predicted wall times (ms) of decoding on this process, fitted by `calibrate` at warm-up.
+    """Predicted wall times (ms) of decoding on this process: `pace` times the CPU times of
+    the planning thread fitted by `calibrate` at warm-up,
 
     encoder_ms = pace * (e0 + e1 * rows * nodes + e2 * rows * nodes^2)
     step_ms    = pace * (s0 + s1 * rows * nodes)    (one decoder call plus the numpy step)
     clarke_wright_ms = pace * c0 * n^c1. Defaults: the timing model's `cost_model_defaults`.
 
-    `pace` is how much slower (> 1) or faster (< 1) this process runs now than when the model
-    was fitted: a running mean, in logarithms, of observed over fitted times of the plans' own
-    Clarke-Wright runs (`observe`; the timing model's `cost_model_pace`). A model fitted while
-    the machine was busy so comes back to the idle machine's times once it is idle, and the
-    other way round.
+    `pace` is wall time over CPU time: how much of the time the planning thread gets a core
+    (above 1 when other processes or threads compete for the cores). It starts at the
+    warm-up's own ratio and follows the plans (`observe`: a running mean in logarithms, the
+    timing model's `cost_model_pace`), so a model fitted on a busy machine predicts the idle
+    machine's times once it is idle, and the other way round.
     """
 
     encoder: tuple[float, float, float] = _DEFAULTS.encoder_ms
@@ -67,43 +67,16 @@ class CostModel:
     def greedy_ms(self, groups: int, nodes: int) -> float:
         return self.pace * self._greedy_fitted_ms(groups, nodes)
 
-    def observe(self, stages: Iterable[Stage], n_points: int) -> None:
-        """Move `pace` towards what one plan's Clarke-Wright run on `n_points` points took
-        against the fitted model (`clarke_wright_ratio`)."""
-        ratio = self.clarke_wright_ratio(stages, n_points)
-        if ratio is None:
-            return
+    def observe(self, wall_ms: float, cpu_ms: float) -> None:
+        """Move `pace` towards one plan's wall time over its planning thread's CPU time, when
+        that CPU time is the timing model's `min_cpu_ms` or more."""
         settings = TIMING.cost_model_pace
+        if not cpu_ms >= settings.min_cpu_ms:
+            return
+        ratio = min(max(wall_ms / cpu_ms, settings.min), settings.max)
         log_pace = (1.0 - settings.weight) * math.log(self.pace) + settings.weight * math.log(ratio)
         self.pace = min(max(math.exp(log_pace), settings.min), settings.max)
         self.observations += 1
-
-    def clarke_wright_ratio(self, stages: Iterable[Stage], n_points: int) -> float | None:
-        """Observed over fitted time of a plan's Clarke-Wright run (within the timing model's
-        `max_step` either way); None without one, or where the model puts it under
-        `min_predicted_ms` (shorter runs are mostly timer and cache noise).
-
-        Clarke-Wright is the probe because nearly every plan runs it and its fit is unbiased
-        (measured the same way, at sizes 100-1000, and rebased on the warm-up's own plans by
-        `rebase_clarke_wright`); the decoding fits carry deliberate margins (the steps per
-        point, the many-row steps), so their own timings would pull the pace below 1 on an
-        unchanged machine."""
-        settings = TIMING.cost_model_pace
-        fitted = self._cw_fitted_ms(n_points)
-        if fitted < settings.min_predicted_ms:
-            return None
-        for item in stages:
-            if item.name == "clarke-wright" and item.ms > 0.0:
-                return min(max(item.ms / fitted, 1.0 / settings.max_step), settings.max_step)
-        return None
-
-    def rebase_clarke_wright(self, ratios: list[float]) -> None:
-        """Scale the Clarke-Wright fit by the geometric mean of `ratios` (what it took inside
-        the warm-up's plans, after a decoding, against the fit's runs alone), so that the pace
-        starts at 1 for plans like them."""
-        if ratios:
-            c0, c1 = self.clarke_wright
-            self.clarke_wright = (c0 * math.exp(float(np.mean(np.log(ratios)))), c1)
 
     def _cw_fitted_ms(self, n_points: int) -> float:
         c0, c1 = self.clarke_wright
@@ -120,18 +93,20 @@ class CostModel:
 
 
 def _timed(fn, repeats: int = 3) -> float:
-    """Median wall time of fn() in ms."""
+    """Median CPU time of this thread in fn(), in ms."""
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         fn()
-        times.append((time.perf_counter() - t0) * 1000.0)
+        times.append((time.thread_time() - t0) * 1000.0)
     return float(np.median(times))
 
 
 def calibrate(policy: OnnxPolicy, rng: np.random.Generator | None = None) -> CostModel:
-    """Fit the cost model to timings on this process (encoder and decoder-step grids, greedy length)."""
+    """Fit the cost model to this thread's CPU times (encoder and decoder-step grids, greedy
+    length, Clarke-Wright); its pace starts at the calibration's wall over CPU time."""
     rng = rng or np.random.default_rng(0)
+    wall_0, cpu_0 = time.perf_counter(), time.thread_time()
     many_rows_factor = TIMING.calibration_rollout_steps_factor
 
     def instance(n: int) -> Instance:
@@ -155,9 +130,9 @@ def calibrate(policy: OnnxPolicy, rng: np.random.Generator | None = None) -> Cos
         inst = instance(n)
         context = DecodeContext(policy, RoutingBatch.whole(inst))
         context.cache(strategy.transforms if isinstance(strategy, Multistart) else 1)
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         decoded = strategy.decode(context)
-        ms = (time.perf_counter() - t0) * 1000.0
+        ms = (time.thread_time() - t0) * 1000.0
         rows = {Greedy: 1, Multistart: n, Sampling: 64}[type(strategy)]
         steps = n + len(decoded.trips) if rows == 1 else many_rows_factor * (n + len(decoded.trips))
         step_x.append([1.0, rows * (n + 1)])
@@ -170,19 +145,20 @@ def calibrate(policy: OnnxPolicy, rng: np.random.Generator | None = None) -> Cos
     n = 60
     context = DecodeContext(policy, RoutingBatch.whole(instance(n)))
     context.cache(1)
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     decoded = BeamSearch(32).decode(context)
-    beam_step_ms = (time.perf_counter() - t0) * 1000.0 / (n + len(decoded.trips))
+    beam_step_ms = (time.thread_time() - t0) * 1000.0 / (n + len(decoded.trips))
     plain = step[0] + step[1] * 32 * (n + 1)
     # Clarke-Wright: c0 * n^c1, fitted in logarithms over the sizes where it takes a millisecond
-    # or more (a line through n = 100 and 400 under-predicts n = 1000 by a quarter); the pace's
-    # probe (`CostModel.observe`)
+    # or more (a line through n = 100 and 400 under-predicts n = 1000 by a quarter)
     sizes = (100, 300, 1000)
     cw_ms = []
     for n in sizes:  # a fresh instance each run: an instance keeps its distance matrix
         fresh = iter([instance(n) for _ in range(3)])
         cw_ms.append(_timed(lambda f=fresh: clarke_wright_trips(next(f)), repeats=3))
     slope, intercept = np.polyfit(np.log(sizes), np.log(cw_ms), 1)
+    pace = (time.perf_counter() - wall_0) / max(time.thread_time() - cpu_0, 1e-9)
+    settings = TIMING.cost_model_pace
     return CostModel(
         clarke_wright=(float(math.exp(intercept)), float(slope)),
         encoder=(float(encoder[0]), float(encoder[1]), float(encoder[2])),
@@ -190,6 +166,7 @@ def calibrate(policy: OnnxPolicy, rng: np.random.Generator | None = None) -> Cos
         beam_factor=float(max(1.0, beam_step_ms / plain)),
         steps_per_point=float(max(lengths) * many_rows_factor),
         calibrated=True,
+        pace=float(min(max(pace, settings.min), settings.max)),
     )
 
 

@@ -103,8 +103,7 @@ class LearnedPlanner:
         return self.policy.trained_on
 
     def warm_up(self) -> CostModel:
-        """Run a few requests (every strategy, refine, the fallback), then fit the cost model and
-        rebase its pace on a few plans (~1-2 s)."""
+        """Run a few requests (every strategy, refine, the fallback), then fit the cost model (~1-2 s)."""
         rng = np.random.default_rng(12345)
         for n in (12, 60):
             instance = Instance.build([0.0, 0.0], rng.uniform(-5000.0, 5000.0, (n, 2)))
@@ -117,14 +116,6 @@ class LearnedPlanner:
         self.costs = calibrate(self.policy, rng)
         instance = Instance.build([0.0, 0.0], rng.uniform(-5000.0, 5000.0, (30, 2)))
         self.plan(instance, PlanOptions(), Budget.start(30.0))
-        ratios = []
-        for n in (150, 150, 300, 300):  # the pace's reference: Clarke-Wright inside plans
-            instance = Instance.build([0.0, 0.0], rng.uniform(-5000.0, 5000.0, (n, 2)))
-            result = self.plan(instance, PlanOptions(), Budget.start(40.0))
-            ratio = self.costs.clarke_wright_ratio(result.decoding.stages, n)
-            ratios += [] if ratio is None else [ratio]
-        self.costs.rebase_clarke_wright(ratios)
-        self.costs.pace, self.costs.observations = 1.0, 0
         self.warmed_up = True
         return self.costs
 
@@ -167,7 +158,7 @@ class LearnedPlanner:
                 budget,
                 options.decoding,
             )
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.thread_time()
         inner = budget.less_ms(TIMING.plan_reserve_ms(instance.n_points, budget.total_ms))
         refine_classical = options.refine is not False
         reason = self.out_of_range_reason(instance)
@@ -181,7 +172,7 @@ class LearnedPlanner:
                     outcome = self._explicit(instance, options, inner)
             except DecodingError as err:
                 outcome = self.fallback(instance, inner, refine_classical, str(err))
-        self.costs.observe(outcome.stages, instance.n_points)
+        self._observe_pace(started, cpu_started)
         rescue = self.classical._rescue(instance)
         return outcome.result(instance, started, budget, options.decoding, self.model, rescue)
 
@@ -190,12 +181,17 @@ class LearnedPlanner:
     ) -> PlanResult:
         """One choice of the decoding-value table (`service.planning.value_table.CHOICES`) run
         as `auto` runs it, through the same deadline and result path (the table's measurements)."""
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.thread_time()
         inner = budget.less_ms(TIMING.plan_reserve_ms(instance.n_points, budget.total_ms))
         outcome = run_choice(self, instance, self.batch_for(instance), choice, inner, refine, seed)
-        self.costs.observe(outcome.stages, instance.n_points)
+        self._observe_pace(started, cpu_started)
         rescue = self.classical._rescue(instance)
         return outcome.result(instance, started, budget, "auto", self.model, rescue)
+
+    def _observe_pace(self, started: float, cpu_started: float) -> None:
+        """Feed the cost model's pace one plan's wall and planning-thread CPU time."""
+        wall_ms = (time.perf_counter() - started) * 1000.0
+        self.costs.observe(wall_ms, (time.thread_time() - cpu_started) * 1000.0)
 
     def plan_classical(self, instance: Instance, budget: Budget, refine_trips: bool = True) -> PlanResult:
         """Clarke-Wright (+ refine) through the same deadline and result path (benchmarks, tests)."""

@@ -39,13 +39,12 @@ class CostModelDefaults:
 
 @dataclass(frozen=True)
 class CostModelPace:
-    """How the cost model's pace follows observed times (service/planning/costs.py)."""
+    """How the cost model's pace (wall over CPU time) follows the plans (service/planning/costs.py)."""
 
     weight: float
-    max_step: float
     min: float
     max: float
-    min_predicted_ms: float
+    min_cpu_ms: float
 
 
 @dataclass(frozen=True)
