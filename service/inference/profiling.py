@@ -1,6 +1,7 @@
 """Where a decode spends its CPU time: encoder, decoder calls, scoring, distances, the rest.
 
     .venv/bin/python -m service.inference.profiling [--repeats 5] [--cases greedy-100,sample1280-100]
+        [--idle-ms 250]
 
 Each case decodes a seeded uniform instance (n points in a square of half-width 5 km, base
 at the centre; n = 1000 through `RoutingBatch.sectors(instance, 150)`) from a fresh
@@ -16,7 +17,8 @@ onnxruntime thread, and reports the median over the repeats of this process's CP
 
 The timers wrap those functions (about 1 us per decoder call is the timers' own cost, counted
 in the decoder column). `rows/ms`: complete rollouts per millisecond of the whole decode.
-Used for docs/decoding-profile.md.
+`--idle-ms` sleeps that long before each repeat, as between a service's sporadic requests
+(the caches have cooled; back to back, they have not). Used for docs/decoding-profile.md.
 """
 
 from __future__ import annotations
@@ -115,11 +117,13 @@ def instrumented(timers: Timers):
         problems.RoutingBatch.distance_m = distance
 
 
-def profile_case(policy: OnnxPolicy, strategy, n: int, repeats: int) -> dict:
+def profile_case(policy: OnnxPolicy, strategy, n: int, repeats: int, idle_s: float = 0.0) -> dict:
     instance = uniform(n)
     strategy.decode(DecodeContext(policy, batch_of(instance)))  # warm-up
     rows = []
     for _ in range(repeats):
+        if idle_s > 0.0:
+            time.sleep(idle_s)
         timers = Timers()
         with instrumented(timers):
             start = time.process_time()
@@ -144,6 +148,7 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--cases", default=",".join(CASES))
+    parser.add_argument("--idle-ms", type=float, default=0.0, help="sleep before each repeat")
     args = parser.parse_args(argv)
     policy = OnnxPolicy.load(MODEL_DIR, threads=1)
     print(
@@ -153,7 +158,7 @@ def main(argv=None) -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     for name in args.cases.split(","):
         strategy, n = CASES[name]
-        r = profile_case(policy, strategy, n, args.repeats)
+        r = profile_case(policy, strategy, n, args.repeats, args.idle_ms / 1000.0)
         ms = {k: 1000.0 * r[k] for k in ("total", "encoder", "decoder", "distances", "scoring", "rest")}
         print(
             f"| {name} | {ms['total']:.1f} | {ms['encoder']:.1f} | {ms['decoder']:.1f} ({r['calls']:.0f}) "
