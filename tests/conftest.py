@@ -1,3 +1,7 @@
+import socket
+import threading
+import time
+
 import numpy as np
 import pytest
 
@@ -33,3 +37,29 @@ def captured_train_configs(monkeypatch):
 
     monkeypatch.setattr(train_module, "Trainer", Capture)
     return seen
+
+
+@pytest.fixture(scope="module")
+def served_app():
+    """The app (degraded mode allowed) served by uvicorn on a free local port; its base URL."""
+    import uvicorn
+
+    from service.api.app import create_app
+    from service.api.settings import Settings
+
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    config = uvicorn.Config(create_app(Settings(degraded_ok=True)), log_level="warning", lifespan="on")
+    server = uvicorn.Server(config)
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 60
+    while not server.started:
+        assert thread.is_alive() and time.monotonic() < deadline, "uvicorn did not start"
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}"
+    server.should_exit = True
+    thread.join(timeout=10)
+    sock.close()

@@ -10,9 +10,6 @@ skips only when Chromium is not installed.
 from __future__ import annotations
 
 import re
-import socket
-import threading
-import time
 from urllib.parse import urlparse
 
 import pytest
@@ -49,28 +46,6 @@ def test_the_docs_pages_load_nothing_from_elsewhere(client, page):
 def test_the_docs_are_not_part_of_the_api_schema(client):
     paths = client.get("/openapi.json").json()["paths"]
     assert not any(p.startswith(("/docs", "/redoc", ASSETS_URL)) for p in paths)
-
-
-@pytest.fixture(scope="module")
-def served_app():
-    import uvicorn
-
-    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    config = uvicorn.Config(create_app(Settings(degraded_ok=True)), log_level="warning", lifespan="on")
-    server = uvicorn.Server(config)
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 60
-    while not server.started:
-        assert thread.is_alive() and time.monotonic() < deadline, "uvicorn did not start"
-        time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}"
-    server.should_exit = True
-    thread.join(timeout=10)
-    sock.close()
 
 
 @pytest.mark.skipif(
