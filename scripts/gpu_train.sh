@@ -31,8 +31,11 @@ RUN_DIR=${RUN_DIR:-runs/gpu}
 export MINUTES=${MINUTES:-7} ROLLOUT_BUDGET=${ROLLOUT_BUDGET:-12800} MAX_ROLLOUTS=${MAX_ROLLOUTS:-200}
 export LR=${LR:-5e-5} N_MIN=${N_MIN:-20} N_MAX=${N_MAX:-200} LEADER_COEF=${LEADER_COEF:-8}
 export FIRST_STEP_TARGET=${FIRST_STEP_TARGET:-expected} FIRST_STEP_COEF=${FIRST_STEP_COEF:-1.0}
-export OBJECTIVE=${OBJECTIVE:-both} IMITATION_BATCH=${IMITATION_BATCH:-256} IMITATION_COEF=${IMITATION_COEF:-0.2}
 export TEACHER=${TEACHER:-dagger} LABEL_DIR=${LABEL_DIR:-data/labels/v1} LABEL_SYMMETRIES=${LABEL_SYMMETRIES:-8}
+# dagger: 48 relabelled states a step keep 12 labelling processes about as busy as the GPU's
+# steps (PyVRP 3 ms a free point, 20 ms at least); labels: 256 instances from the set
+DEFAULT_BATCH=$([ "$TEACHER" = dagger ] && echo 48 || echo 256)
+export OBJECTIVE=${OBJECTIVE:-both} IMITATION_BATCH=${IMITATION_BATCH:-$DEFAULT_BATCH} IMITATION_COEF=${IMITATION_COEF:-0.2}
 export KEEP_EPOCHS=${KEEP_EPOCHS:-1} DAGGER_WORKERS=${DAGGER_WORKERS:-12}
 if [ "$TEACHER" = labels ] && [ ! -f "$LABEL_DIR/manifest.json" ]; then
     echo "gpu_train.sh: TEACHER=labels needs a label set in $LABEL_DIR (carry it, or TEACHER=local_search)" >&2
