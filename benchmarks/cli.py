@@ -118,6 +118,7 @@ SUITES = {
         "long_instances": 0,
         "requests": 200,
         "warmup": 16,
+        "idle_ms": 0.0,
     },
     "online": {  # benchmarks/online.py reads its own flags; these keys only satisfy resolve()
         "sizes": [50, 200],
@@ -198,6 +199,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--requests", type=int, default=None, help="`wall`: timed requests per (n, budget) (default 200)"
     )
+    parser.add_argument(
+        "--idle-ms",
+        type=float,
+        default=None,
+        help="`wall`: the client waits this long before each timed request (sporadic traffic; default 0)",
+    )
     parser.add_argument("--samples", type=int, default=1280, help="sampling width (the paper's 1280)")
     parser.add_argument("--beam-width", type=int, default=1000, help="beam width (the paper's 1000)")
     parser.add_argument("--model-dir", default="checkpoints", help="exported policy directory")
@@ -223,6 +230,8 @@ def resolve(args: argparse.Namespace) -> dict:
             config[key] = getattr(args, key)
     if getattr(args, "requests", None) is not None:
         config["requests"] = args.requests
+    if getattr(args, "idle_ms", None) is not None:
+        config["idle_ms"] = args.idle_ms
     for key in ("instances_above_100", "long_instances"):
         if getattr(args, key) is not None:
             config[key] = getattr(args, key)

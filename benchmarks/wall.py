@@ -2,8 +2,8 @@
 
 One `uav-route serve` on a free loopback port, one client with one kept-alive connection
 (httpx.Client), concurrency 1: for each size n and budget, seeded requests (`decoding: auto`,
-the four instance sets in turn) are posted one after the other, and each is timed with the
-client's own clock (time.perf_counter around the call: sending the body to reading the last
+the four instance sets in turn) are posted one after the other (with `--idle-ms`, each after
+that long without a request: sporadic traffic), and each is timed with the client's own clock (time.perf_counter around the call: sending the body to reading the last
 byte of the answer). Every answer's route is re-checked with the core evaluator afterwards.
 Reported per (n, budget): p50 / p99 / max client wall time, how many answers took longer than
 the budget + 2 ms, and the server's own `decoding.wall_ms` (arrival to body ready) and
@@ -60,9 +60,10 @@ def percentile(values: list[float], q: float) -> float:
 
 
 def run_cell(
-    client, url: str, n: int, budget_ms: float, requests: int, warmup: int
+    client, url: str, n: int, budget_ms: float, requests: int, warmup: int, idle_ms: float = 0.0
 ) -> tuple[WallCell, list[dict]]:
-    """One (n, budget) cell: its summary and one row per timed request."""
+    """One (n, budget) cell: its summary and one row per timed request (each after `idle_ms`
+    without one: sporadic traffic finds the server's caches cold)."""
     pool = request_pool(n, budget_ms)
     headers = {"content-type": "application/json"}
     for k in range(warmup):
@@ -70,6 +71,8 @@ def run_cell(
     records: list[tuple[float, int, bytes, int]] = []
     for k in range(requests):
         body = pool[k % len(pool)][1]
+        if idle_ms > 0.0:
+            time.sleep(idle_ms / 1000.0)
         began = time.perf_counter()
         answer = client.post(url, content=body, headers=headers)
         content = answer.content  # read to the last byte inside the timed span
@@ -173,7 +176,13 @@ def run_wall(args: argparse.Namespace, config: dict, command: str) -> int:
             for n in config["sizes"]:
                 for budget_ms in config["budgets"]:
                     cell, cell_rows = run_cell(
-                        client, f"{base_url}/route", n, budget_ms, config["requests"], config["warmup"]
+                        client,
+                        f"{base_url}/route",
+                        n,
+                        budget_ms,
+                        config["requests"],
+                        config["warmup"],
+                        config.get("idle_ms", 0.0),
                     )
                     cells.append(cell)
                     rows += cell_rows
@@ -199,7 +208,8 @@ def run_wall(args: argparse.Namespace, config: dict, command: str) -> int:
             "- client: one httpx.Client, one kept-alive connection, concurrency 1, its own clock "
             "(perf_counter from sending the request to the last byte of the answer)",
             f"- requests: `decoding: auto`, preset paper, 8 seeded instances per size (the four sets in turn), "
-            f"{config['requests']} timed per (n, budget) after {config['warmup']} untimed",
+            f"{config['requests']} timed per (n, budget) after {config['warmup']} untimed"
+            + (f", each after {config['idle_ms']:g} ms without a request" if config.get("idle_ms") else ""),
             f"- machine: {machine_description()} (client and server share it); {versions()}",
             f"- run time {elapsed:.0f} s; load average (1, 5, 15 min) at the start "
             f"{', '.join(f'{x:.1f}' for x in load_before)}, at the end {', '.join(f'{x:.1f}' for x in load_after)} "
