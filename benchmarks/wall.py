@@ -3,8 +3,8 @@
 One `uav-route serve` on a free loopback port, one client with one kept-alive connection
 (httpx.Client), concurrency 1: for each size n and budget, seeded requests (`decoding: auto`,
 the four instance sets in turn) are posted one after the other (with `--idle-ms`, each after
-that long without a request: sporadic traffic), and each is timed with the client's own clock (time.perf_counter around the call: sending the body to reading the last
-byte of the answer). Every answer's route is re-checked with the core evaluator afterwards.
+that long without a request: sporadic traffic), and each is timed with the client's own clock
+(time.perf_counter around the call: sending the body to reading the last byte of the answer). Every answer's route is re-checked with the core evaluator afterwards.
 Reported per (n, budget): p50 / p99 / max client wall time, how many answers took longer than
 the budget + 2 ms, and the server's own `decoding.wall_ms` (arrival to body ready) and
 `compute_ms` (the planner).

@@ -41,8 +41,8 @@ def test_one_plan_moves_the_pace_a_weight_of_the_way_in_logarithms():
     assert costs.encoder_ms(1, 101) == pytest.approx(
         2.0**WEIGHT * (costs.encoder[0] + costs.encoder[1] * 101 + costs.encoder[2] * 101**2)
     )
-    assert costs.step_fixed_ms() == pytest.approx(costs.step[0] * 2.0**WEIGHT)
-    assert costs.step_per_row_node_ms() == pytest.approx(costs.step[1] * 2.0**WEIGHT)
+    assert costs.step_ms(0, 101) == pytest.approx(costs.step[0] * 2.0**WEIGHT)
+    assert costs.step_ms(1, 101) - costs.step_ms(0, 101) == pytest.approx(costs.step[1] * 101 * 2.0**WEIGHT)
 
 
 def test_a_steady_share_is_reached_geometrically():

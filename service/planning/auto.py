@@ -322,8 +322,9 @@ def choose_search(
             if multistart_ms(planner, batch, 8 if augment else 1, steps) <= budget_ms:
                 return Multistart(augment=augment)
     steps = TIMING.search_rollout_steps_factor * steps + 2
-    per_sample = TIMING.prediction_safety * steps * costs.step_per_row_node_ms() * groups * nodes
-    fixed = TIMING.prediction_safety * steps * costs.step_fixed_ms()
+    fixed_step_ms = costs.step_ms(0, nodes)
+    per_sample = TIMING.prediction_safety * steps * (costs.step_ms(groups, nodes) - fixed_step_ms)
+    fixed = TIMING.prediction_safety * steps * fixed_step_ms
     samples = int((budget_ms - fixed) / per_sample) if per_sample > 0 else 0
     samples = min(samples, settings.max_samples)
     if samples >= settings.min_samples:

@@ -53,16 +53,7 @@ class CostModel:
         return self.pace * self._encoder_fitted_ms(rows, nodes)
 
     def step_ms(self, rows: int, nodes: int) -> float:
-        s0, s1 = self.step
-        return self.pace * (s0 + s1 * rows * nodes)
-
-    def step_fixed_ms(self) -> float:
-        """The part of a decoder step that does not grow with rows x nodes."""
-        return self.pace * self.step[0]
-
-    def step_per_row_node_ms(self) -> float:
-        """What each row x node adds to a decoder step."""
-        return self.pace * self.step[1]
+        return self.pace * self._step_fitted_ms(rows, nodes)
 
     def greedy_ms(self, groups: int, nodes: int) -> float:
         return self.pace * self._greedy_fitted_ms(groups, nodes)
@@ -73,9 +64,9 @@ class CostModel:
         settings = TIMING.cost_model_pace
         if not cpu_ms >= settings.min_cpu_ms:
             return
-        ratio = min(max(wall_ms / cpu_ms, settings.min), settings.max)
+        ratio = _bounded_pace(wall_ms / cpu_ms)
         log_pace = (1.0 - settings.weight) * math.log(self.pace) + settings.weight * math.log(ratio)
-        self.pace = min(max(math.exp(log_pace), settings.min), settings.max)
+        self.pace = _bounded_pace(math.exp(log_pace))
         self.observations += 1
 
     def _cw_fitted_ms(self, n_points: int) -> float:
@@ -86,10 +77,19 @@ class CostModel:
         e0, e1, e2 = self.encoder
         return e0 + e1 * rows * nodes + e2 * rows * nodes * nodes
 
-    def _greedy_fitted_ms(self, groups: int, nodes: int) -> float:
+    def _step_fitted_ms(self, rows: int, nodes: int) -> float:
         s0, s1 = self.step
+        return s0 + s1 * rows * nodes
+
+    def _greedy_fitted_ms(self, groups: int, nodes: int) -> float:
         steps = self.steps_per_point * (nodes - 1) + 2
-        return self._encoder_fitted_ms(groups, nodes) + steps * (s0 + s1 * groups * nodes)
+        return self._encoder_fitted_ms(groups, nodes) + steps * self._step_fitted_ms(groups, nodes)
+
+
+def _bounded_pace(pace: float) -> float:
+    """`pace` within the timing model's `cost_model_pace` bounds."""
+    settings = TIMING.cost_model_pace
+    return min(max(pace, settings.min), settings.max)
 
 
 def _timed(fn, repeats: int = 3) -> float:
@@ -158,7 +158,6 @@ def calibrate(policy: OnnxPolicy, rng: np.random.Generator | None = None) -> Cos
         cw_ms.append(_timed(lambda f=fresh: clarke_wright_trips(next(f)), repeats=3))
     slope, intercept = np.polyfit(np.log(sizes), np.log(cw_ms), 1)
     pace = (time.perf_counter() - wall_0) / max(time.thread_time() - cpu_0, 1e-9)
-    settings = TIMING.cost_model_pace
     return CostModel(
         clarke_wright=(float(math.exp(intercept)), float(slope)),
         encoder=(float(encoder[0]), float(encoder[1]), float(encoder[2])),
@@ -166,7 +165,7 @@ def calibrate(policy: OnnxPolicy, rng: np.random.Generator | None = None) -> Cos
         beam_factor=float(max(1.0, beam_step_ms / plain)),
         steps_per_point=float(max(lengths) * many_rows_factor),
         calibrated=True,
-        pace=float(min(max(pace, settings.min), settings.max)),
+        pace=_bounded_pace(float(pace)),
     )
 
 
