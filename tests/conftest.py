@@ -40,6 +40,19 @@ def captured_train_configs(monkeypatch):
 
 
 @pytest.fixture(scope="module")
+def client():
+    """A test client of the app in degraded mode (no model needed); modules that need another
+    app define their own `client`."""
+    from fastapi.testclient import TestClient
+
+    from service.api.app import create_app
+    from service.api.settings import Settings
+
+    with TestClient(create_app(Settings(degraded_ok=True))) as test_client:
+        yield test_client
+
+
+@pytest.fixture(scope="module")
 def served_app():
     """The app (degraded mode allowed) served by uvicorn on a free local port; its base URL."""
     import uvicorn

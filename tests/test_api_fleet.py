@@ -6,10 +6,7 @@ import copy
 
 import numpy as np
 import pytest
-from fastapi.testclient import TestClient
 
-from service.api.app import create_app
-from service.api.settings import Settings
 from service.core.charging import ChargerParams
 from service.core.fleet import FleetInstance, FleetUav, evaluate_fleet
 from service.core.start import StartState
@@ -25,12 +22,6 @@ REQUEST = {
     "pads": 1,
     "latency_budget_ms": 300,
 }
-
-
-@pytest.fixture(scope="module")
-def client():
-    with TestClient(create_app(Settings(degraded_ok=True))) as test_client:
-        yield test_client
 
 
 def request(**changes):

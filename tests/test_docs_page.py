@@ -13,21 +13,12 @@ import re
 from urllib.parse import urlparse
 
 import pytest
-from fastapi.testclient import TestClient
 from test_map_page import CHROMIUM, CHROMIUM_FLAGS
 
-from service.api.app import create_app
 from service.api.docs import ASSETS_URL
-from service.api.settings import Settings
 
 REDOC_LOGO = "https://cdn.redoc.ly/redoc/logo-mini.svg"  # inside redoc.standalone.js (cosmetic)
 EXTERNAL = re.compile(r"""(?:src|href)\s*=\s*["']?(?:https?:)?//""", re.I)
-
-
-@pytest.fixture(scope="module")
-def client():
-    with TestClient(create_app(Settings(degraded_ok=True))) as test_client:
-        yield test_client
 
 
 @pytest.mark.parametrize("page", ["/docs", "/redoc"])

@@ -7,10 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from fastapi.testclient import TestClient
 
-from service.api.app import create_app
-from service.api.settings import Settings
 from service.core.charging import ChargerParams
 from service.core.evaluate import InfeasibleRouteError
 from service.core.fleet import ChargingSite, FleetError, FleetInstance, FleetUav, PadUse, evaluate_fleet
@@ -241,12 +238,6 @@ REQUEST = {
     "chargers": [{"id": "east", "x": 6000.0, "y": 0.0, "pads": 2, "max_charge_power_w": 50.0}],
     "latency_budget_ms": 300,
 }
-
-
-@pytest.fixture(scope="module")
-def client():
-    with TestClient(create_app(Settings(degraded_ok=True))) as test_client:
-        yield test_client
 
 
 def request(**changes):

@@ -14,10 +14,6 @@ import shutil
 from pathlib import Path
 
 import pytest
-from fastapi.testclient import TestClient
-
-from service.api.app import create_app
-from service.api.settings import Settings
 
 REPO = Path(__file__).resolve().parents[1]
 # The committed docs screenshot is refreshed only on request (UAV_ROUTE_SCREENSHOT=1), so a
@@ -53,12 +49,6 @@ def open_map_page(browser, served_app: str):
 
 
 # --- the web router, without a browser ---
-
-
-@pytest.fixture(scope="module")
-def client():
-    with TestClient(create_app(Settings(degraded_ok=True))) as test_client:
-        yield test_client
 
 
 def test_page_and_assets_are_served_without_external_references(client):

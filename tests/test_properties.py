@@ -15,13 +15,9 @@ import os
 from dataclasses import dataclass
 
 import pytest
-from fastapi.testclient import TestClient
 from geographiclib.geodesic import Geodesic
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
-
-from service.api.app import create_app
-from service.api.settings import Settings
 
 G = 9.8
 JOULES_PER_WH = 3600.0
@@ -323,12 +319,6 @@ def requests(draw) -> dict:
             for azimuth, fraction in polar
         ]
     return payload
-
-
-@pytest.fixture(scope="module")
-def client():
-    with TestClient(create_app(Settings(degraded_ok=True))) as test_client:
-        yield test_client
 
 
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
