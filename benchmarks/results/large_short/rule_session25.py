@@ -11,7 +11,8 @@ PLAIN = dataclasses.replace(SHIPPED, savings_link_weights_share=0.0)
 planner = cl.ClassicalPlanner(reason=None)
 planner.warm_up()
 rows = []
-for preset, s, n, idx, ms in itertools.product(('paper', 'limited'), ('uniform-corner', 'clustered-corner', 'uniform-centre', 'clustered'), (200, 500, 1000), range(120, 126), (100, 300)):
+FIRST = int(sys.argv[1]) if len(sys.argv) > 1 else 120
+for preset, s, n, idx, ms in itertools.product(("paper", "limited"), ("uniform-corner", "clustered-corner", "uniform-centre", "clustered"), (200, 500, 1000), range(FIRST, FIRST + 6), (100, 300)):
     out = {}
     for arm in (('plain', 'weights') if idx % 2 == 0 else ('weights', 'plain')):
         cl.TIMING = PLAIN if arm == 'plain' else SHIPPED
