@@ -1,7 +1,8 @@
 """The classical planner: Clarke-Wright savings, refined to the deadline (our search, then PyVRP).
 
 Its start is the best of Clarke-Wright's link weights that fit `savings_link_weights_share` of
-the planning time (`best_savings_trips`; plain Clarke-Wright at the least).
+the planning time (`best_savings_trips`; plain Clarke-Wright at the least, and only it while the
+share is 0).
 
 The one classical path: the learned planner answers with it outside the policy's range
 (a fallback), the API serves it when no model could be loaded (degraded mode) and when
@@ -87,7 +88,11 @@ class ClassicalPlanner:
 
 
 def _construction_deadline(now: float, budget: Budget) -> float | None:
-    """Until when Clarke-Wright may try more link weights (None: an unbounded budget, all of them)."""
+    """Until when Clarke-Wright may try more link weights (None: all of them, for an unbounded
+    budget); with the share 0, now: plain Clarke-Wright only."""
+    share = TIMING.savings_link_weights_share
+    if share <= 0.0:
+        return now
     if budget.unbounded:
         return None
-    return now + TIMING.savings_link_weights_share * max(budget.deadline - now, 0.0)
+    return now + share * (budget.deadline - now)
