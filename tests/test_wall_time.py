@@ -158,9 +158,11 @@ def test_the_real_model_holds_a_50_ms_budget_in_the_callers_wall_time(tmp_path):
             body = response.json()
             walls.append((time.perf_counter() - began) * 1000.0)
             assert response.status_code == 200, body
-            assert body["model"]["name"] == "uav-route-attention"
-            if body["decoding"]["fallback"]:
+            if body["decoding"]["fallback"]:  # answered by the classical planner, and says so
+                assert body["model"]["name"] == "classical-clarke-wright"
                 fallback_reasons.append(body["decoding"]["fallback_reason"])
+            else:
+                assert body["model"]["name"] == "uav-route-attention"
             server_walls.append(body["decoding"]["wall_ms"])
             check_route_response(payloads[k % 4], body)
         metrics = client.get(f"{url}/metrics").text

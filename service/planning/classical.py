@@ -1,9 +1,5 @@
 """The classical planner: Clarke-Wright savings, refined to the deadline (our search, then PyVRP).
 
-Its start is the best of Clarke-Wright's link weights that fit `savings_link_weights_share` of
-the planning time (`best_savings_trips`; plain Clarke-Wright at the least, and only it while the
-share is 0).
-
 The one classical path: the learned planner answers with it outside the policy's range
 (a fallback), the API serves it when no model could be loaded (degraded mode) and when
 the learned planner fails, and benchmarks run it as "CW + refine".
@@ -20,7 +16,7 @@ from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, stage
 from service.planning.result import CLASSICAL_MODEL, ModelInfo, PlanResult
 from service.planning.start import plan_from_start
-from service.solvers.clarke_wright import best_savings_trips, clarke_wright_trips
+from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.refine import refine
 from service.timing import TIMING, Budget
 
@@ -52,7 +48,7 @@ class ClassicalPlanner:
         a fallback with `reason` (the model could not be used), or with `fallback` false a choice
         whose `reason` says why."""
         t0 = time.perf_counter()
-        trips = best_savings_trips(instance, _construction_deadline(t0, budget))
+        trips = clarke_wright_trips(instance)
         if fallback:
             found = Outcome(trips, "clarke-wright", fallback=reason is not None, fallback_reason=reason)
         else:
@@ -85,14 +81,3 @@ class ClassicalPlanner:
 
     def _rescue(self, instance: Instance):
         return lambda reason: self.outcome(instance, Budget.unlimited(), False, reason)
-
-
-def _construction_deadline(now: float, budget: Budget) -> float | None:
-    """Until when Clarke-Wright may try more link weights (None: all of them, for an unbounded
-    budget); with the share 0, now: plain Clarke-Wright only."""
-    share = TIMING.savings_link_weights_share
-    if share <= 0.0:
-        return now
-    if budget.unbounded:
-        return None
-    return now + share * (budget.deadline - now)
