@@ -122,6 +122,9 @@ def fuzz(client: TestClient, case) -> None:
     # a case whose headers were broken on purpose keeps them (a 401 is then the right answer)
     response = send(client, case, "generated" if negative and header_negated(case) else "valid")
     event(f"HTTP {response.status_code}")  # pytest --hypothesis-show-statistics shows the mix
+    if negative and response.status_code == 413:  # too large: rejected before the schema is read
+        assert_clean_error(response)
+        return
     case.validate_response(response)
     assert response.status_code < 500, response.text
     if response.status_code >= 400:
