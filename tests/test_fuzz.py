@@ -11,6 +11,8 @@ The spec says what a check needs to know (schemathesis.toml-style settings in `C
   a charger that cannot recharge it) or break the one cross-field rule (a geographic export of
   an x/y request without `origin`): API.md makes those a 422 naming the field, so 422 is an
   accepted answer to positive data on POST /route, and the field is checked here too;
+- a body over the server's size limit is refused with 413 before its schema is read, so 413 is
+  an accepted rejection of schema-violating data (with schemathesis's default statuses);
 - /readyz answers 503 while the server is not ready (its documented answer, not a fault);
 - the API key is optional in the spec (`security: [{}, HTTPBearer]`: only a server configured
   with a key asks for it); the app here runs with a key, and every schema-valid case is also
@@ -44,7 +46,27 @@ CONFIG = schemathesis.Config.from_dict(
         "operations": [
             {
                 "include-path": "/route",
-                "checks": {"positive_data_acceptance": {"expected-statuses": ["2xx", "422"]}},
+                "checks": {
+                    "positive_data_acceptance": {"expected-statuses": ["2xx", "422"]},
+                    # the defaults, and 413: a body over the size limit is refused before it is read
+                    "negative_data_rejection": {
+                        "expected-statuses": [
+                            "400",
+                            "401",
+                            "403",
+                            "404",
+                            "405",
+                            "406",
+                            "409",
+                            "413",
+                            "415",
+                            "422",
+                            "428",
+                            "429",
+                            "5xx",
+                        ]
+                    },
+                },
             },
             {  # 503 is /readyz's documented "not ready" (degraded mode), not a server fault
                 "include-path": "/readyz",
@@ -122,9 +144,6 @@ def fuzz(client: TestClient, case) -> None:
     # a case whose headers were broken on purpose keeps them (a 401 is then the right answer)
     response = send(client, case, "generated" if negative and header_negated(case) else "valid")
     event(f"HTTP {response.status_code}")  # pytest --hypothesis-show-statistics shows the mix
-    if negative and response.status_code == 413:  # too large: rejected before the schema is read
-        assert_clean_error(response)
-        return
     case.validate_response(response)
     assert response.status_code < 500, response.text
     if response.status_code >= 400:

@@ -1,6 +1,12 @@
-"""session 25's rule run: the classical planner with and without Clarke-Wright's extra link weights."""
+"""Session 25's rule runs: the classical planner with and without Clarke-Wright's extra link weights.
+
+Runs against the code it judged (`savings_link_weights_share`; the link weights were removed
+afterwards): the first rule at commit b8f86cf (share 0.25, instances 120-125), the second at
+9678503 (share 0.1) with `python benchmarks/results/large_short/rule_session25.py 126`.
+"""
 import sys, time, itertools, dataclasses, numpy as np
-sys.path.insert(0, '/work/main')
+from pathlib import Path
+sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
 import service.planning.classical as cl
 from benchmarks.instances import make_instance
 from service.core.evaluate import mission_time_s, route_problems
