@@ -102,6 +102,13 @@ class Metrics:
             registry=reg,
             multiprocess_mode="liveall",
         )
+        self.cost_model_speed = Gauge(
+            "uav_route_cost_model_speed",
+            "Planning-thread CPU time of recent greedy decodes and Clarke-Wright runs over the "
+            "warm-up fit's (below 1: faster than at warm-up); the predicted times scale with it",
+            registry=reg,
+            multiprocess_mode="liveall",
+        )
         self.model_info = Gauge(
             "uav_route_model_info",
             "The serving model (value 1)",

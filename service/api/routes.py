@@ -222,6 +222,7 @@ def _route(
     costs = getattr(state.planner, "costs", None)
     if costs is not None:
         metrics.cost_model_pace.set(costs.pace)
+        metrics.cost_model_speed.set(costs.speed)
     cause = checked.fallback_cause or ("planner" if decoding.fallback else None)
     if cause is not None:
         metrics.fallbacks.labels(cause=cause).inc()

@@ -81,9 +81,7 @@ def plan_auto(
     settings = planner.settings
     context = DecodeContext(planner.policy, batch)
     stages = []
-    t0 = time.perf_counter()
-    best = Greedy().decode(context, budget.deadline)
-    stages.append(stage("greedy", t0, instance, best.trips, best.mission_time_s))
+    best = decode_stage(planner, context, Greedy(), budget.deadline, stages, label="greedy")
     outcome = decoded_outcome(best, batch)
     classical_s, cw_trips = _classical_start(planner, instance, budget, stages)
     # a policy search only pays when greedy is already close to the classical start
@@ -94,9 +92,7 @@ def plan_auto(
         steps = _longest_rollout_steps(best, batch)
         search = choose_search(planner, batch, search_budget.left_ms(), steps, options.seed)
     if search is not None and not cancelled():
-        t0 = time.perf_counter()
-        found = search.decode(context, search_budget.deadline)
-        stages.append(stage(decoded_label(found), t0, instance, found.trips, found.mission_time_s))
+        found = decode_stage(planner, context, search, search_budget.deadline, stages)
         if found.mission_time_s < best.mission_time_s:
             best = found
             outcome = decoded_outcome(best, batch)
@@ -197,9 +193,7 @@ def run_choice(
     stages: list = []
     context = DecodeContext(planner.policy, batch)
     decode_budget = budget.split(planner.settings.max_greedy_share) if refine else budget
-    t0 = time.perf_counter()
-    decoded = strategy.decode(context, decode_budget.deadline)
-    stages.append(stage(decoded_label(decoded), t0, instance, decoded.trips, decoded.mission_time_s))
+    decoded = decode_stage(planner, context, strategy, decode_budget.deadline, stages)
     outcome = decoded_outcome(decoded, batch)
     outcome.reason = reason
     classical_s, cw_trips = _classical_start(planner, instance, budget, stages)
@@ -216,13 +210,31 @@ def run_choice(
     return planner.refined(instance, outcome, budget) if refine else outcome
 
 
+def decode_stage(
+    planner: LearnedPlanner, context: DecodeContext, strategy, deadline: float, stages: list, label=None
+) -> Decoded:
+    """Run one decoding as a plan's stage (appended to `stages`, named `label` or the decoding's
+    label); a complete greedy decode of one group tells the cost model how fast it ran."""
+    t0, cpu_0 = time.perf_counter(), time.thread_time()
+    decoded = strategy.decode(context, deadline)
+    cpu_ms = (time.thread_time() - cpu_0) * 1000.0
+    batch = context.batch
+    if isinstance(strategy, Greedy) and batch.groups == 1 and not decoded.truncated:
+        steps = batch.instance.n_points + len(decoded.trips)  # a visit per point, a return per trip
+        planner.costs.observe_greedy(batch.n_nodes, steps, cpu_ms)
+    name = label or decoded_label(decoded)
+    stages.append(stage(name, t0, batch.instance, decoded.trips, decoded.mission_time_s))
+    return decoded
+
+
 def _classical_start(planner: LearnedPlanner, instance: Instance, budget: Budget, stages: list):
     """Clarke-Wright's trips and mission time when it fits what is left (else inf, None)."""
     predicted_ms = planner.costs.cw_ms(instance.n_points) * TIMING.prediction_safety
     if not planner.settings.classical_candidate or predicted_ms >= budget.left_ms():
         return math.inf, None
-    t0 = time.perf_counter()
+    t0, cpu_0 = time.perf_counter(), time.thread_time()
     trips = clarke_wright_trips(instance)
+    planner.costs.observe_clarke_wright(instance.n_points, (time.thread_time() - cpu_0) * 1000.0)
     stages.append(stage("clarke-wright", t0, instance, trips))
     return stages[-1].mission_time_s, trips
 

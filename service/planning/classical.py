@@ -8,6 +8,7 @@ the learned planner fails, and benchmarks run it as "CW + refine".
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import replace
 
 from service.core.instance import Instance
@@ -43,12 +44,16 @@ class ClassicalPlanner:
         refine_trips: bool,
         reason: str | None,
         fallback: bool = True,
+        observe_clarke_wright: Callable[[int, float], None] | None = None,
     ) -> Outcome:
         """Clarke-Wright's trips (refined to `budget` when `refine_trips`), as a plan's outcome:
         a fallback with `reason` (the model could not be used), or with `fallback` false a choice
-        whose `reason` says why."""
-        t0 = time.perf_counter()
+        whose `reason` says why. `observe_clarke_wright(n_points, cpu_ms)` is told how long
+        Clarke-Wright took this thread (a cost model's `observe_clarke_wright`)."""
+        t0, cpu_0 = time.perf_counter(), time.thread_time()
         trips = clarke_wright_trips(instance)
+        if observe_clarke_wright is not None:
+            observe_clarke_wright(instance.n_points, (time.thread_time() - cpu_0) * 1000.0)
         if fallback:
             found = Outcome(trips, "clarke-wright", fallback=reason is not None, fallback_reason=reason)
         else:

@@ -1,7 +1,8 @@
 """The decoding cost model: predicted wall times of the policy's encoder, decoder steps and
-Clarke-Wright on this process, that `auto` plans with: CPU times measured at warm-up
-(`calibrate`) times the share of a core the planning thread gets now (`CostModel.pace`,
-followed plan by plan)."""
+Clarke-Wright on this process, that `auto` plans with: CPU times fitted at warm-up
+(`calibrate`), times how fast the machine runs them now against that fit (`CostModel.speed`),
+times the share of a core the planning thread gets now (`CostModel.pace`); both followed
+plan by plan."""
 
 from __future__ import annotations
 
@@ -23,18 +24,25 @@ _DEFAULTS = TIMING.cost_model_defaults
 
 @dataclass
 class CostModel:
-    """Predicted wall times (ms) of decoding on this process: `pace` times the CPU times of
-    the planning thread fitted by `calibrate` at warm-up,
+    """Predicted wall times (ms) of decoding on this process: `pace` times `speed` times the
+    CPU times of the planning thread fitted by `calibrate` at warm-up,
 
-    encoder_ms = pace * (e0 + e1 * rows * nodes + e2 * rows * nodes^2)
-    step_ms    = pace * (s0 + s1 * rows * nodes)    (one decoder call plus the numpy step)
-    clarke_wright_ms = pace * c0 * n^c1. Defaults: the timing model's `cost_model_defaults`.
+    encoder_ms = pace * speed * (e0 + e1 * rows * nodes + e2 * rows * nodes^2)
+    step_ms    = pace * speed * (s0 + s1 * rows * nodes)    (one decoder call plus the numpy step)
+    clarke_wright_ms = pace * speed * c0 * n^c1. Defaults: the timing model's `cost_model_defaults`.
 
     `pace` is wall time over CPU time: how much of the time the planning thread gets a core
     (above 1 when other processes or threads compete for the cores). It starts at the
     warm-up's own ratio and follows the plans (`observe`: a running mean in logarithms, the
     timing model's `cost_model_pace`), so a model fitted on a busy machine predicts the idle
     machine's times once it is idle, and the other way round.
+
+    `speed` is CPU time observed over CPU time fitted: a fit is one sample of the warm-up, which
+    a start-up beside other work can make half as fast again as the decodes that follow. It
+    starts at 1 and follows the runs the fit predicts exactly, complete one-group greedy decodes
+    and Clarke-Wright (`observe_speed`, the timing model's `cost_model_speed`). Clarke-Wright runs
+    in every `auto` plan and every fallback, so a fit that came out slow cannot keep the
+    policy out for good.
     """
 
     encoder: tuple[float, float, float] = _DEFAULTS.encoder_ms
@@ -45,18 +53,25 @@ class CostModel:
     calibrated: bool = False
     pace: float = 1.0
     observations: int = 0
+    speed: float = 1.0
+    speed_observations: int = 0
+
+    @property
+    def scale(self) -> float:
+        """What the CPU-time fits are multiplied by to predict wall times now."""
+        return self.pace * self.speed
 
     def cw_ms(self, n_points: int) -> float:
-        return self.pace * self._cw_fitted_ms(n_points)
+        return self.scale * self._cw_fitted_ms(n_points)
 
     def encoder_ms(self, rows: int, nodes: int) -> float:
-        return self.pace * self._encoder_fitted_ms(rows, nodes)
+        return self.scale * self._encoder_fitted_ms(rows, nodes)
 
     def step_ms(self, rows: int, nodes: int) -> float:
-        return self.pace * self._step_fitted_ms(rows, nodes)
+        return self.scale * self._step_fitted_ms(rows, nodes)
 
     def greedy_ms(self, groups: int, nodes: int) -> float:
-        return self.pace * self._greedy_fitted_ms(groups, nodes)
+        return self.scale * self._greedy_fitted_ms(groups, nodes)
 
     def observe(self, wall_ms: float, cpu_ms: float) -> None:
         """Move `pace` towards one plan's wall time over its planning thread's CPU time, when
@@ -68,6 +83,33 @@ class CostModel:
         log_pace = (1.0 - settings.weight) * math.log(self.pace) + settings.weight * math.log(ratio)
         self.pace = _bounded_pace(math.exp(log_pace))
         self.observations += 1
+
+    def observe_speed(self, cpu_ms: float, fitted_ms: float) -> None:
+        """Move `speed` towards one run's CPU time over the fit's CPU time for it, when that
+        fitted time is the timing model's `min_fitted_ms` or more."""
+        settings = TIMING.cost_model_speed
+        if not (fitted_ms >= settings.min_fitted_ms and cpu_ms > 0.0):
+            return
+        ratio = min(max(cpu_ms / fitted_ms, settings.min), settings.max)
+        log_speed = (1.0 - settings.weight) * math.log(self.speed) + settings.weight * math.log(ratio)
+        self.speed = min(max(math.exp(log_speed), settings.min), settings.max)
+        self.speed_observations += 1
+
+    def observe_clarke_wright(self, n_points: int, cpu_ms: float) -> None:
+        """One Clarke-Wright run of `n_points` that took `cpu_ms` of the planning thread."""
+        self.observe_speed(cpu_ms, self._cw_fitted_ms(n_points))
+
+    def observe_greedy(self, nodes: int, steps: int, cpu_ms: float) -> None:
+        """One complete greedy decode of one group (encoder and `steps` decoder steps)."""
+        self.observe_speed(cpu_ms, self._encoder_fitted_ms(1, nodes) + steps * self._step_fitted_ms(1, nodes))
+
+    def summary(self) -> str:
+        """One line for the log: the predictions `auto` gates on at n = 100 and 200, and the pace."""
+        return (
+            f"greedy {self.greedy_ms(1, 101):.1f} / {self.greedy_ms(1, 201):.1f} ms and Clarke-Wright "
+            f"{self.cw_ms(100):.2f} / {self.cw_ms(200):.2f} ms at n = 100 / 200 (pace {self.pace:.2f}, "
+            f"speed {self.speed:.2f})"
+        )
 
     def _cw_fitted_ms(self, n_points: int) -> float:
         c0, c1 = self.clarke_wright
@@ -128,11 +170,14 @@ def calibrate(policy: OnnxPolicy, rng: np.random.Generator | None = None) -> Cos
     step_x, step_y, lengths = [], [], []
     for strategy, n in ((Greedy(), 20), (Greedy(), 100), (Multistart(False), 40), (Sampling(64), 100)):
         inst = instance(n)
-        context = DecodeContext(policy, RoutingBatch.whole(inst))
-        context.cache(strategy.transforms if isinstance(strategy, Multistart) else 1)
-        t0 = time.thread_time()
-        decoded = strategy.decode(context)
-        ms = (time.thread_time() - t0) * 1000.0
+        runs = []
+        for _ in range(3):  # the median of three: a single rollout's time varies by a third
+            context = DecodeContext(policy, RoutingBatch.whole(inst))  # as a plan's: no cached distances
+            context.cache(strategy.transforms if isinstance(strategy, Multistart) else 1)
+            t0 = time.thread_time()
+            decoded = strategy.decode(context)
+            runs.append((time.thread_time() - t0) * 1000.0)
+        ms = float(np.median(runs))
         rows = {Greedy: 1, Multistart: n, Sampling: 64}[type(strategy)]
         steps = n + len(decoded.trips) if rows == 1 else many_rows_factor * (n + len(decoded.trips))
         step_x.append([1.0, rows * (n + 1)])

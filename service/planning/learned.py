@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -35,18 +36,20 @@ from service.inference.decoding import (
 )
 from service.inference.onnx_policy import OnnxPolicy
 from service.inference.problems import RoutingBatch
-from service.planning.auto import plan_auto, predicted_ms, run_choice
+from service.planning.auto import decode_stage, plan_auto, predicted_ms, run_choice
 from service.planning.classical import ClassicalPlanner
 from service.planning.costs import CostModel, calibrate
 from service.planning.incumbent import plan_against_incumbent
 from service.planning.options import PlanOptions
-from service.planning.outcome import Outcome, decoded_label, decoded_outcome, stage
+from service.planning.outcome import Outcome, decoded_label, decoded_outcome
 from service.planning.result import ModelInfo, PlanResult
 from service.planning.start import plan_from_start
 from service.planning.value_table import ValueTable
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.refine import refine
 from service.timing import TIMING, Budget
+
+log = logging.getLogger("uav_route.planning")
 
 
 @dataclass(frozen=True)
@@ -114,6 +117,7 @@ class LearnedPlanner:
             for method in ("numpy", "pyvrp"):  # imports and first-call costs happen here
                 refine(instance, trips, time.perf_counter() + 0.02, method=method)
         self.costs = calibrate(self.policy, rng)
+        log.info("cost model fitted: %s", self.costs.summary())
         instance = Instance.build([0.0, 0.0], rng.uniform(-5000.0, 5000.0, (30, 2)))
         self.plan(instance, PlanOptions(), Budget.start(30.0))
         self.warmed_up = True
@@ -203,13 +207,22 @@ class LearnedPlanner:
 
     def fallback(self, instance: Instance, budget: Budget, refine_trips: bool, reason: str) -> Outcome:
         """The classical planner's outcome, marked as a fallback with `reason`."""
-        return self.classical.outcome(instance, budget, refine_trips, reason)
+        return self.classical.outcome(
+            instance, budget, refine_trips, reason, observe_clarke_wright=self.costs.observe_clarke_wright
+        )
 
     def classical_choice(
         self, instance: Instance, budget: Budget, refine_trips: bool, reason: str
     ) -> Outcome:
         """The classical planner's outcome, chosen over the model's for `reason` (not a fallback)."""
-        return self.classical.outcome(instance, budget, refine_trips, reason, fallback=False)
+        return self.classical.outcome(
+            instance,
+            budget,
+            refine_trips,
+            reason,
+            fallback=False,
+            observe_clarke_wright=self.costs.observe_clarke_wright,
+        )
 
     def refined(self, instance: Instance, outcome: Outcome, budget: Budget) -> Outcome:
         patience_s = TIMING.refine_patience_s(instance.n_points)
@@ -230,8 +243,8 @@ class LearnedPlanner:
         greedy_first = None
         needed_ms = predicted_ms(self, context.batch, strategy)
         if not isinstance(strategy, Greedy) and not budget.unbounded and needed_ms > budget.left_ms():
-            greedy_first = self._decode(instance, context, Greedy(), budget, stages)
-        decoded = self._decode(instance, context, strategy, budget, stages)
+            greedy_first = decode_stage(self, context, Greedy(), budget.deadline, stages)
+        decoded = decode_stage(self, context, strategy, budget.deadline, stages)
         outcome = decoded_outcome(decoded, context.batch)
         if greedy_first is not None:
             outcome.reason = (
@@ -249,9 +262,3 @@ class LearnedPlanner:
         if options.refine:
             outcome = self.refined(instance, outcome, budget)
         return outcome
-
-    def _decode(self, instance: Instance, context: DecodeContext, strategy, budget: Budget, stages: list):
-        t0 = time.perf_counter()
-        decoded = strategy.decode(context, budget.deadline)
-        stages.append(stage(decoded_label(decoded), t0, instance, decoded.trips, decoded.mission_time_s))
-        return decoded

@@ -48,6 +48,17 @@ class CostModelPace:
 
 
 @dataclass(frozen=True)
+class CostModelSpeed:
+    """How the cost model's speed (observed CPU time over the fit's) follows the plans
+    (service/planning/costs.py)."""
+
+    weight: float
+    min: float
+    max: float
+    min_fitted_ms: float
+
+
+@dataclass(frozen=True)
 class TimingModel:
     version: str
     plan_overrun: LinearMs
@@ -77,6 +88,7 @@ class TimingModel:
     calibration_rollout_steps_factor: float
     cost_model_defaults: CostModelDefaults
     cost_model_pace: CostModelPace
+    cost_model_speed: CostModelSpeed
 
     def plan_reserve_ms(self, n_points: int, budget_ms: float) -> float:
         """What the planner keeps back from its deadline for the plan's own overrun."""
@@ -151,6 +163,9 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
         ),
         cost_model_pace=CostModelPace(
             **{k: float(v) for k, v in c["cost_model_pace"].items() if k != "measured"}
+        ),
+        cost_model_speed=CostModelSpeed(
+            **{k: float(v) for k, v in c["cost_model_speed"].items() if k != "measured"}
         ),
     )
 
