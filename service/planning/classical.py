@@ -11,6 +11,8 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 
+import numpy as np
+
 from service.core.instance import Instance
 from service.planning.incumbent import plan_against_incumbent
 from service.planning.options import PlanOptions
@@ -18,7 +20,7 @@ from service.planning.outcome import Outcome, stage
 from service.planning.result import CLASSICAL_MODEL, ModelInfo, PlanResult
 from service.planning.start import plan_from_start
 from service.solvers.clarke_wright import clarke_wright_trips
-from service.solvers.refine import refine
+from service.solvers.refine import refine, warm_up_uncut_steps
 from service.timing import TIMING, Budget
 
 
@@ -34,8 +36,12 @@ class ClassicalPlanner:
         return CLASSICAL_MODEL
 
     def warm_up(self) -> None:
+        """Clarke-Wright's first call, and PyVRP's uncut steps at n = 300 (~50 ms): their
+        first-call costs, and a first measure of this machine's pace for them."""
         instance = Instance.build([0.0, 0.0], [[100.0, 0.0], [0.0, 100.0], [-100.0, 50.0]])
         clarke_wright_trips(instance)
+        points = np.random.default_rng(300).uniform(-5000.0, 5000.0, (300, 2))
+        warm_up_uncut_steps(Instance.build([0.0, 0.0], points))
 
     def outcome(
         self,

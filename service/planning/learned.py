@@ -116,6 +116,7 @@ class LearnedPlanner:
             trips = clarke_wright_trips(instance)
             for method in ("numpy", "pyvrp"):  # imports and first-call costs happen here
                 refine(instance, trips, time.perf_counter() + 0.02, method=method)
+        self.classical.warm_up()
         self.costs = calibrate(self.policy, rng)
         log.info("cost model fitted: %s", self.costs.summary())
         instance = Instance.build([0.0, 0.0], rng.uniform(-5000.0, 5000.0, (30, 2)))

@@ -52,6 +52,7 @@ from service.core.trips import (
 from service.solvers.errors import SolverTimeout
 from service.solvers.integer_metric import leg_matrix, range_units
 from service.solvers.neighbours import point_neighbours
+from service.solvers.uncut_pace import UNCUT_PACE, pass_predicted_s, setup_predicted_s
 from service.timing import TIMING
 
 DEFAULT_TIME_LIMIT_MS = 1000.0
@@ -194,7 +195,9 @@ class PyvrpSetup:
 
 
 def pyvrp_setup(instance: Instance, seed: int = 0, num_neighbours: int = NUM_NEIGHBOURS) -> PyvrpSetup:
-    """Build PyVRP's data and local search for `instance` (~35 ms at n = 1000)."""
+    """Build PyVRP's data and local search for `instance` (~35 ms at n = 1000); its wall time
+    is told to `UNCUT_PACE` against the timing model's prediction."""
+    began = time.perf_counter()
     data = problem_data(instance)
     rng = RandomNumberGenerator(seed=seed)
     params = SolveParams()
@@ -202,15 +205,19 @@ def pyvrp_setup(instance: Instance, seed: int = 0, num_neighbours: int = NUM_NEI
     for op in params.operators:
         if op.supports(data):
             ls.add_operator(op(data))
+    UNCUT_PACE.observe(time.perf_counter() - began, setup_predicted_s(instance.n_points))
     return PyvrpSetup(data, rng, ls, params)
 
 
 def local_search_pass(setup: PyvrpSetup, instance: Instance, trips) -> list[list[int]]:
     """One exhaustive pass of PyVRP's local search (the set-up's neighbours and operators, only
     feasible moves) from `trips`: its trips when they are feasible in metres, else `trips`.
-    It cannot be cut short; its time is predicted by `TIMING.pyvrp_pass_first_per_point_ms`."""
+    It cannot be cut short; its time is predicted by `TIMING.pyvrp_pass_first_per_point_ms`
+    and told to `UNCUT_PACE`."""
+    began = time.perf_counter()
     penalties = PenaltyManager(setup.params.penalty.midpoint_penalties(setup.data), setup.params.penalty)
     found = setup.ls(trips_solution(setup.data, trips), penalties.max_cost_evaluator(), exhaustive=True)
+    UNCUT_PACE.observe(time.perf_counter() - began, pass_predicted_s(instance.n_points))
     if not found.is_feasible() or found.num_clients() != instance.n_points:
         return [list(t) for t in trips]
     passed = solution_trips(found)

@@ -21,6 +21,7 @@ from service.cancellation import cancelled
 from service.core.instance import Instance
 from service.core.trips import order_trips, trip_distances_m, trips_mission_time_s
 from service.solvers.local_search import local_search
+from service.solvers.uncut_pace import UNCUT_PACE, pass_predicted_s, setup_predicted_s
 from service.timing import TIMING
 
 REFINE_METHODS = ("auto", "numpy", "pyvrp")
@@ -148,6 +149,17 @@ def refine_with_pyvrp(
     return _shorter(instance, order_trips(instance, run.trips), seed_trips)
 
 
+def warm_up_uncut_steps(instance: Instance, seed: int = 0) -> None:
+    """Run PyVRP's set-up and one exhaustive pass from Clarke-Wright on `instance`: their
+    first-call costs are paid, and `UNCUT_PACE` has a first observation of this machine."""
+    from service.solvers.clarke_wright import clarke_wright_trips
+    from service.solvers.pyvrp_adapter import local_search_pass, pyvrp_setup
+
+    local_search_pass(
+        pyvrp_setup(instance, seed), instance, order_trips(instance, clarke_wright_trips(instance))
+    )
+
+
 def pyvrp_overrun_s(n_points: int) -> float:
     """How long before the deadline PyVRP's search must stop: it checks its stop between
     iterations and then converts and checks the route (`TIMING.pyvrp_overrun`)."""
@@ -160,8 +172,9 @@ def pyvrp_stop(instance: Instance, deadline: float) -> float:
 
 
 def pyvrp_setup_s(n_points: int) -> float:
-    """PyVRP's set-up time (data, neighbours, operators), with margin (`TIMING.pyvrp_setup_s`)."""
-    return TIMING.pyvrp_setup_s(n_points)
+    """PyVRP's set-up time (data, neighbours, operators) on this machine, with margin: the
+    timing model's prediction times the pace the set-ups and passes have run at (`UNCUT_PACE`)."""
+    return UNCUT_PACE.pace * setup_predicted_s(n_points)
 
 
 def pyvrp_worthwhile(instance: Instance, deadline: float) -> bool:
@@ -208,7 +221,7 @@ def pyvrp_pass_first_pays(instance: Instance, deadline: float) -> bool:
     n = instance.n_points
     if n <= TIMING.pyvrp_setup_small_max_points or instance.start is not None:
         return False
-    predicted_s = pyvrp_setup_s(n) + TIMING.pyvrp_pass_first_per_point_ms * n / 1000.0
+    predicted_s = pyvrp_setup_s(n) + UNCUT_PACE.pace * pass_predicted_s(n)
     left_s = pyvrp_stop(instance, deadline) - time.perf_counter()
     return predicted_s <= TIMING.pyvrp_pass_first_share * left_s and not cancelled()
 
@@ -301,6 +314,7 @@ __all__ = [
     "pyvrp_pass_first_pays",
     "pyvrp_overrun_s",
     "pyvrp_setup_s",
+    "warm_up_uncut_steps",
     "pyvrp_stop",
     "pyvrp_worthwhile",
     "refine",

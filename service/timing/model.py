@@ -59,6 +59,17 @@ class CostModelSpeed:
 
 
 @dataclass(frozen=True)
+class UncutPaceSettings:
+    """How the predictions of PyVRP's uncut steps follow the machine (service/solvers/uncut_pace.py)."""
+
+    weight: float
+    min: float
+    max: float
+    min_predicted_ms: float
+    half_life_s: float
+
+
+@dataclass(frozen=True)
 class TimingModel:
     version: str
     plan_overrun: LinearMs
@@ -89,6 +100,7 @@ class TimingModel:
     cost_model_defaults: CostModelDefaults
     cost_model_pace: CostModelPace
     cost_model_speed: CostModelSpeed
+    pyvrp_uncut_pace: UncutPaceSettings
 
     def plan_reserve_ms(self, n_points: int, budget_ms: float) -> float:
         """What the planner keeps back from its deadline for the plan's own overrun."""
@@ -166,6 +178,9 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
         ),
         cost_model_speed=CostModelSpeed(
             **{k: float(v) for k, v in c["cost_model_speed"].items() if k != "measured"}
+        ),
+        pyvrp_uncut_pace=UncutPaceSettings(
+            **{k: float(v) for k, v in c["pyvrp_uncut_pace"].items() if k != "measured"}
         ),
     )
 

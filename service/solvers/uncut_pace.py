@@ -1,0 +1,65 @@
+"""How long PyVRP's steps that cannot be cut short take on this machine: its set-up (data,
+neighbours, operators) and one exhaustive pass of its local search.
+
+The timing model predicts both per point (`TIMING.pyvrp_setup_s`, `pyvrp_pass_first`), with
+margin, on the machine they were measured on. `UNCUT_PACE` follows this process's machine:
+every such step predicted at `min_predicted_ms` or more is timed, and the running ratio of
+wall time over prediction (a mean in logarithms, within the timing model's `pyvrp_uncut_pace`
+bounds; never below 1) multiplies the predictions that decide whether these steps fit a
+budget. A pace high enough to keep PyVRP out would not be observed again, so without
+observations it decays towards 1 (its logarithm halves every `half_life_s`). One per process:
+the steps' speed is the machine's, whichever planner runs them.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+
+from service.timing import TIMING
+
+
+@dataclass
+class UncutPace:
+    """Wall time over predicted time of PyVRP's uncut steps, followed step by step."""
+
+    observed_pace: float = 1.0  # as of the last observation
+    observed_at: float = field(default_factory=time.monotonic)
+    observations: int = 0
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
+
+    @property
+    def pace(self) -> float:
+        """The pace now: the last observed one, decayed towards 1 since then."""
+        elapsed_s = max(time.monotonic() - self.observed_at, 0.0)
+        return math.exp(
+            math.log(self.observed_pace) * 0.5 ** (elapsed_s / TIMING.pyvrp_uncut_pace.half_life_s)
+        )
+
+    def observe(self, wall_s: float, predicted_s: float) -> None:
+        """Move the pace towards one step's wall time over its prediction (unscaled)."""
+        settings = TIMING.pyvrp_uncut_pace
+        if not (predicted_s * 1000.0 >= settings.min_predicted_ms and wall_s > 0.0):
+            return
+        ratio = min(max(wall_s / predicted_s, settings.min), settings.max)
+        with self._lock:
+            log_pace = (1.0 - settings.weight) * math.log(self.pace) + settings.weight * math.log(ratio)
+            self.observed_pace = min(max(math.exp(log_pace), settings.min), settings.max)
+            self.observed_at = time.monotonic()
+            self.observations += 1
+
+
+UNCUT_PACE = UncutPace()
+
+
+def setup_predicted_s(n_points: int) -> float:
+    """PyVRP's set-up time on the timing model's machine (`TIMING.pyvrp_setup_s`)."""
+    return TIMING.pyvrp_setup_s(n_points)
+
+
+def pass_predicted_s(n_points: int) -> float:
+    """One exhaustive pass of PyVRP's local search from Clarke-Wright on the timing model's
+    machine (`TIMING.pyvrp_pass_first_per_point_ms`)."""
+    return TIMING.pyvrp_pass_first_per_point_ms * n_points / 1000.0
