@@ -9,6 +9,7 @@ a method's gap is its mission time over that, minus one.
 
 from __future__ import annotations
 
+import gc
 import math
 import statistics
 import sys
@@ -71,6 +72,10 @@ def run_methods(
         for method in methods:
             if not method.applies_to(bench):
                 continue
+            # what the harness holds stays out of the collector's reach while a method is timed,
+            # as the server's loaded objects do (a full collection of this process took 90-150 ms
+            # at n = 500-1000 and ran inside timed plans)
+            gc.freeze()
             outcome = runner.run(method, bench)
             row = Row(
                 preset=bench.preset,
