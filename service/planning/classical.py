@@ -1,9 +1,5 @@
 """The classical planner: Clarke-Wright savings, refined to the deadline (our search, then PyVRP).
 
-Its start is the best of Clarke-Wright's link weights that fit `savings_link_weights_share` of
-the planning time (`best_savings_trips`; plain Clarke-Wright at the least, and only it while the
-share is 0).
-
 The one classical path: the learned planner answers with it outside the policy's range
 (a fallback), the API serves it when no model could be loaded (degraded mode) and when
 the learned planner fails, and benchmarks run it as "CW + refine".
@@ -23,7 +19,7 @@ from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, stage
 from service.planning.result import CLASSICAL_MODEL, ModelInfo, PlanResult
 from service.planning.start import plan_from_start
-from service.solvers.clarke_wright import best_savings_trips, clarke_wright_trips
+from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.refine import refine, warm_up_uncut_steps
 from service.timing import TIMING, Budget
 
@@ -59,12 +55,11 @@ class ClassicalPlanner:
         """Clarke-Wright's trips (refined to `budget` when `refine_trips`), as a plan's outcome:
         a fallback with `reason` (the model could not be used), or with `fallback` false a choice
         whose `reason` says why. `observe_clarke_wright(n_points, cpu_ms)` is told how long
-        plain Clarke-Wright took this thread (a cost model's `observe_clarke_wright`)."""
-        t0 = time.perf_counter()
-        observe_first = None
+        Clarke-Wright took this thread (a cost model's `observe_clarke_wright`)."""
+        t0, cpu_0 = time.perf_counter(), time.thread_time()
+        trips = clarke_wright_trips(instance)
         if observe_clarke_wright is not None:
-            observe_first = lambda cpu_ms: observe_clarke_wright(instance.n_points, cpu_ms)  # noqa: E731
-        trips = best_savings_trips(instance, _construction_deadline(t0, budget), observe_first=observe_first)
+            observe_clarke_wright(instance.n_points, (time.thread_time() - cpu_0) * 1000.0)
         if fallback:
             found = Outcome(trips, "clarke-wright", fallback=reason is not None, fallback_reason=reason)
         else:
@@ -97,14 +92,3 @@ class ClassicalPlanner:
 
     def _rescue(self, instance: Instance):
         return lambda reason: self.outcome(instance, Budget.unlimited(), False, reason)
-
-
-def _construction_deadline(now: float, budget: Budget) -> float | None:
-    """Until when Clarke-Wright may try more link weights (None: all of them, for an unbounded
-    budget); with the share 0, now: plain Clarke-Wright only."""
-    share = TIMING.savings_link_weights_share
-    if share <= 0.0:
-        return now
-    if budget.unbounded:
-        return None
-    return now + share * (budget.deadline - now)

@@ -11,27 +11,17 @@ Most pairs reach the merge loop after one of their points has become interior (a
 n = 200 about 270 of 4 700 are still open when their turn comes), so the loop takes the
 pairs in blocks and drops those with an interior point in one vectorised pass first; the
 merges made are the same as one pair at a time (interior never reverts).
-
-The merge order can weigh the link: pairs sorted by d(0,i) + d(0,j) - w d(i,j) (the route
-shape parameter of parametrised savings; w = 1 is the plain algorithm), merged while the true
-length fits. `best_savings_trips` runs the weights `SAVINGS_LINK_WEIGHTS` in turn while time
-allows and keeps the shortest mission: on corner-base maps at n = 500-1000 a weight above 1
-often packs the points into a trip fewer.
 """
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-
 import numpy as np
 
 from service.core.instance import Instance
-from service.core.trips import order_trips, trips_mission_time_s, trips_to_route
+from service.core.trips import order_trips, trips_to_route
 from service.solvers.neighbours import point_neighbours
 
 MERGE_BLOCK = 256  # savings pairs filtered per vectorised pass of the merge loop
-SAVINGS_LINK_WEIGHTS = (1.0, 1.2, 1.4, 1.7)  # tried in this order by best_savings_trips
 
 
 def _candidate_pairs(instance: Instance, neighbours: int, all_pairs_up_to: int):
@@ -51,73 +41,23 @@ def _candidate_pairs(instance: Instance, neighbours: int, all_pairs_up_to: int):
     return i + 1, j + 1
 
 
-class _SavingsPairs:
-    """The candidate pairs that can ever be merged, with their true savings (metres)."""
-
-    def __init__(self, instance: Instance, neighbours: int, all_pairs_up_to: int):
-        coords = instance.coords_m
-        d0 = instance.depot_distance_m
-        hover_m = instance.hover_m
-        i_idx, j_idx = _candidate_pairs(instance, neighbours, all_pairs_up_to)
-        dij = np.hypot(coords[i_idx, 0] - coords[j_idx, 0], coords[i_idx, 1] - coords[j_idx, 1])
-        savings = d0[i_idx] + d0[j_idx] - dij
-        # a trip through the edge i-j is at least d0[i] + dij + d0[j] long: never mergeable beyond R
-        shortest_m = d0[i_idx] + d0[j_idx] + dij + hover_m[i_idx] + hover_m[j_idx]
-        useful = np.flatnonzero((savings > 0) & (shortest_m <= instance.max_trip_distance_m))
-        self.i, self.j = i_idx[useful], j_idx[useful]
-        self.savings_m, self.link_m = savings[useful], dij[useful]
-
-    def merge_order(self, link_weight: float) -> np.ndarray:
-        """Pair positions by decreasing d(0,i) + d(0,j) - link_weight d(i,j)."""
-        key = self.savings_m if link_weight == 1.0 else self.savings_m + (1.0 - link_weight) * self.link_m
-        return np.argsort(-key, kind="stable")
-
-
 def clarke_wright_trips(
-    instance: Instance, neighbours: int = 40, all_pairs_up_to: int = 120, link_weight: float = 1.0
+    instance: Instance, neighbours: int = 40, all_pairs_up_to: int = 120
 ) -> list[list[int]]:
-    """Trips (unordered) from the savings algorithm, pairs merged in the order of `link_weight`
-    (module doc); every trip within the range."""
-    return _merged_trips(instance, _SavingsPairs(instance, neighbours, all_pairs_up_to), link_weight)
-
-
-def best_savings_trips(
-    instance: Instance,
-    deadline: float | None = None,
-    link_weights: tuple[float, ...] = SAVINGS_LINK_WEIGHTS,
-    neighbours: int = 40,
-    all_pairs_up_to: int = 120,
-    observe_first: Callable[[float], None] | None = None,
-) -> list[list[int]]:
-    """The shortest-mission trips of Clarke-Wright over `link_weights`, in order: the first always,
-    each next one while the last run's time, repeated, ends by `deadline` (perf_counter seconds;
-    None: all of them). Trips unordered, as `clarke_wright_trips`. `observe_first(cpu_ms)` is told
-    the thread's CPU time of the first weight's run (the pairs and their merge, as
-    `clarke_wright_trips` takes)."""
-    cpu_0 = time.thread_time()
-    pairs = _SavingsPairs(instance, neighbours, all_pairs_up_to)
-    best_s, best, last_s = float("inf"), None, 0.0
-    for weight in link_weights:
-        started = time.perf_counter()
-        if best is not None and deadline is not None and started + last_s > deadline:
-            break
-        trips = _merged_trips(instance, pairs, weight)
-        if best is None and observe_first is not None:
-            observe_first((time.thread_time() - cpu_0) * 1000.0)
-        mission_s = trips_mission_time_s(instance, order_trips(instance, trips))
-        if mission_s < best_s:
-            best_s, best = mission_s, trips
-        last_s = time.perf_counter() - started
-    return best
-
-
-def _merged_trips(instance: Instance, pairs: _SavingsPairs, link_weight: float) -> list[list[int]]:
+    """Trips (unordered) from the savings algorithm; every trip within the range."""
+    coords = instance.coords_m
     n = instance.n_points
     d0 = instance.depot_distance_m
     hover_m = instance.hover_m
     limit_m = instance.max_trip_distance_m
-    order = pairs.merge_order(link_weight)
-    i_sorted, j_sorted, s_sorted = pairs.i[order], pairs.j[order], pairs.savings_m[order]
+    i_idx, j_idx = _candidate_pairs(instance, neighbours, all_pairs_up_to)
+    dij = np.hypot(coords[i_idx, 0] - coords[j_idx, 0], coords[i_idx, 1] - coords[j_idx, 1])
+    savings = d0[i_idx] + d0[j_idx] - dij
+    # a trip through the edge i-j is at least d0[i] + dij + d0[j] long: never mergeable beyond R
+    shortest_m = d0[i_idx] + d0[j_idx] + dij + hover_m[i_idx] + hover_m[j_idx]
+    useful = np.flatnonzero((savings > 0) & (shortest_m <= limit_m))
+    order = useful[np.argsort(-savings[useful], kind="stable")]
+    i_sorted, j_sorted, s_sorted = i_idx[order], j_idx[order], savings[order]
 
     routes: dict[int, list[int]] = {p: [p] for p in range(1, n + 1)}
     length_m = (2.0 * d0 + hover_m).tolist()  # flight plus task hovers as distance

@@ -88,7 +88,6 @@ class TimingModel:
     fewer_trips_min_points: int
     fewer_trips_min_ms: float
     fewer_trips_share: float
-    savings_link_weights_share: float
     refine_patience_min_ms: float
     refine_patience_per_point_ms: float
     first_trip_attach: LinearMs
@@ -154,7 +153,6 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
         fewer_trips_min_points=int(fewer["min_points"]),
         fewer_trips_min_ms=float(fewer["min_ms"]),
         fewer_trips_share=float(fewer["share"]),
-        savings_link_weights_share=value("savings_link_weights_share"),
         refine_patience_min_ms=float(patience["min_ms"]),
         refine_patience_per_point_ms=float(patience["per_point_ms"]),
         first_trip_attach=LinearMs(
