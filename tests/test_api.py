@@ -251,6 +251,9 @@ def test_metrics_exposition(client):
     if client.get("/readyz").json()["planner"] == "learned":  # the model shipped in checkpoints/
         pace = metric_value(client, "uav_route_cost_model_pace")
         assert pace == client.app.state.planner.planner.costs.pace and 0.25 <= pace <= 4.0
+        speed = metric_value(client, "uav_route_cost_model_speed")
+        assert speed == client.app.state.planner.planner.costs.speed and 0.5 <= speed <= 2.0
+    assert metric_value(client, "uav_route_pyvrp_uncut_pace") >= 1.0  # classical planners too
 
 
 def test_openapi_file_matches_the_app(client):

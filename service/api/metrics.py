@@ -102,6 +102,13 @@ class Metrics:
             registry=reg,
             multiprocess_mode="liveall",
         )
+        self.pyvrp_uncut_pace = Gauge(
+            "uav_route_pyvrp_uncut_pace",
+            "Wall time of PyVRP's recent set-ups and exhaustive passes (steps that cannot be cut "
+            "short) over the timing model's predictions, at least 1; their predictions scale with it",
+            registry=reg,
+            multiprocess_mode="liveall",
+        )
         self.cost_model_speed = Gauge(
             "uav_route_cost_model_speed",
             "Planning-thread CPU time of recent greedy decodes and Clarke-Wright runs over the "

@@ -31,6 +31,7 @@ from service.api.settings import Settings
 from service.cancellation import CancelToken, cancel_scope
 from service.core.instance import InstanceError
 from service.planning import plan_checked
+from service.solvers.uncut_pace import UNCUT_PACE
 
 log = logging.getLogger("uav_route.routes")
 
@@ -219,6 +220,7 @@ def _route(
     metrics.inference_duration.labels(strategy=strategy).observe(decoding.compute_ms / 1000.0)
     if wall_ms > budget_ms:  # the caller's budget, counted from the request's arrival
         metrics.budget_misses.labels(strategy=strategy).inc()
+    metrics.pyvrp_uncut_pace.set(UNCUT_PACE.pace)
     costs = getattr(state.planner, "costs", None)
     if costs is not None:
         metrics.cost_model_pace.set(costs.pace)
