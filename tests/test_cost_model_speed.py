@@ -80,7 +80,7 @@ def test_a_plans_greedy_decode_and_clarke_wright_are_observed(planner):
 
 def test_a_fit_that_came_out_too_slow_does_not_keep_the_policy_out(planner):
     """The warm-up fit scaled so that greedy and Clarke-Wright are predicted at 1.25 times what a
-    60 ms budget at n = 100 lets them have (a start-up beside other work): the first answers
+    60 ms budget at n = 100 (2 GHz Xeon) lets them have (a start-up beside other work): the first answers
     are fallbacks ("predicted not to fit"), and their Clarke-Wright runs bring the speed down
     until the model may be used again (an answer that is not a fallback)."""
     kept = planner.costs
@@ -88,12 +88,15 @@ def test_a_fit_that_came_out_too_slow_does_not_keep_the_policy_out(planner):
     rng = np.random.default_rng(8)
     instances = [Instance.build([0.0, 0.0], rng.uniform(-3000.0, 3000.0, (100, 2))) for _ in range(16)]
     nodes = RoutingBatch.whole(instances[0]).n_nodes
-    budget_ms = 60.0
-    available_ms = budget_ms - TIMING.plan_reserve_ms(100, budget_ms)
-    limit_ms = planner.settings.max_greedy_share * available_ms  # what auto lets greedy have
     need_ms = TIMING.prediction_safety * (honest.greedy_ms(1, nodes) + honest.cw_ms(100))
-    factor = 1.25 * limit_ms / need_ms
-    assert factor > 1.5, (need_ms, limit_ms)  # the honest fit fits with room to spare
+
+    def limit_ms(budget_ms: float) -> float:  # what auto lets greedy have
+        return planner.settings.max_greedy_share * (budget_ms - TIMING.plan_reserve_ms(100, budget_ms))
+
+    budget_ms = 60.0  # the value table's 50 ms column; longer on a machine slower than this one's
+    while need_ms > 0.5 * limit_ms(budget_ms):  # the honest fit fits with room to spare
+        budget_ms *= 1.25
+    factor = 1.25 * limit_ms(budget_ms) / need_ms  # 2.5 or more
     e0, e1, e2 = kept.encoder
     slow = replace(
         honest,
@@ -102,6 +105,7 @@ def test_a_fit_that_came_out_too_slow_does_not_keep_the_policy_out(planner):
         clarke_wright=(factor * kept.clarke_wright[0], kept.clarke_wright[1]),
         speed_observations=0,
     )
+    slow.observe = lambda wall_ms, cpu_ms: None  # the pace stays 1: this test is about the speed
     planner.costs = slow
     try:
         reasons, speeds = [], []  # each plan's fallback reason, and the speed it was planned with
