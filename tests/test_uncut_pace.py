@@ -87,5 +87,6 @@ def test_a_slow_setup_stops_being_run_past_the_deadline(pace, monkeypatch):
         refine_module.refine(instance, trips, deadline)
         late_ms.append((time.perf_counter() - deadline) * 1000.0)
     assert late_ms[0] > 10.0, late_ms  # the slow set-up did run past it
-    assert late_ms[-1] < 5.0, (late_ms, pace.pace)
+    # within what the planner keeps back for a plan's own overrun (9.5 ms at n = 1000)
+    assert late_ms[-1] < TIMING.plan_overrun.ms(n), (late_ms, pace.pace)
     assert pace.pace > 1.3, pace.pace  # the set-up about 4x, the pass about 1x its prediction
