@@ -3,6 +3,8 @@
 Runs against the code it judged (`savings_link_weights_share`; the link weights were removed
 afterwards): the first rule at commit b8f86cf (share 0.25, instances 120-125), the second at
 9678503 (share 0.1) with `python benchmarks/results/large_short/rule_session25.py 126`.
+Session 26's rule (rule_session26.md) is this script at 0941cda with the weights' share given:
+`python benchmarks/results/large_short/rule_session25.py 132 0.25`.
 """
 import sys, time, itertools, dataclasses, numpy as np
 from pathlib import Path
@@ -14,6 +16,8 @@ from service.planning.options import PlanOptions
 from service.timing import Budget
 SHIPPED = cl.TIMING
 PLAIN = dataclasses.replace(SHIPPED, savings_link_weights_share=0.0)
+if len(sys.argv) > 2:  # the weights' share under test (default: the shipped one)
+    SHIPPED = dataclasses.replace(SHIPPED, savings_link_weights_share=float(sys.argv[2]))
 planner = cl.ClassicalPlanner(reason=None)
 planner.warm_up()
 rows = []
