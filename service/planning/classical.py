@@ -36,12 +36,14 @@ class ClassicalPlanner:
         return CLASSICAL_MODEL
 
     def warm_up(self) -> None:
-        """Clarke-Wright's first call, and PyVRP's uncut steps at n = 300 (~50 ms): their
-        first-call costs, and a first measure of this machine's pace for them."""
+        """Clarke-Wright's first call, and PyVRP's uncut steps at n = 300 (their first-call costs)
+        and then at n = 1000 (~100 ms idle: a first measure of this machine's pace for them; at
+        n = 300 their predictions' margin hid a load that doubled them at n = 1000)."""
         instance = Instance.build([0.0, 0.0], [[100.0, 0.0], [0.0, 100.0], [-100.0, 50.0]])
         clarke_wright_trips(instance)
-        points = np.random.default_rng(300).uniform(-5000.0, 5000.0, (300, 2))
-        warm_up_uncut_steps(Instance.build([0.0, 0.0], points))
+        rng = np.random.default_rng(1000)
+        for n_points in (300, 1000):
+            warm_up_uncut_steps(Instance.build([0.0, 0.0], rng.uniform(-5000.0, 5000.0, (n_points, 2))))
 
     def outcome(
         self,
