@@ -226,8 +226,8 @@ def local_search_pass(setup: PyvrpSetup, instance: Instance, trips) -> list[list
 
 def with_vehicles(setup: PyvrpSetup, instance: Instance, num_vehicles: int) -> PyvrpSetup:
     """`setup` with a fleet of `num_vehicles` (one trip each): the same data otherwise, its own
-    local search (the same neighbours and operators); about 10 ms at n = 1000, a third of a
-    set-up."""
+    local search (the same neighbours and operators); 10-27 ms at n = 1000 (2026-12-18: a third
+    to most of a set-up; it cannot be cut short)."""
     vehicle = VehicleType(num_available=num_vehicles, max_distance=range_units(instance))
     data = setup.data.replace(vehicle_types=[vehicle])
     ls = LocalSearch(data, setup.rng, granular_neighbours(instance), PerturbationManager())
