@@ -72,7 +72,10 @@ def test_a_plans_greedy_decode_and_clarke_wright_are_observed(planner):
         decode_stage(planner, context, Greedy(), float("inf"), stages)
         assert planner.costs.speed_observations == 1 and stages[0].name == "greedy:1"
         assert SPEED.min < planner.costs.speed < SPEED.max
-        planner.fallback(instance, Budget.start(5.0), False, "a test")  # Clarke-Wright alone
+        # Clarke-Wright alone, at a size whose fit is well above `min_fitted_ms` on any machine
+        large = Instance.build([0.0, 0.0], np.random.default_rng(4).uniform(-3000.0, 3000.0, (400, 2)))
+        assert planner.costs._cw_fitted_ms(400) >= 2 * SPEED.min_fitted_ms
+        planner.fallback(large, Budget.start(5.0), False, "a test")
         assert planner.costs.speed_observations == 2
     finally:
         planner.costs = kept
