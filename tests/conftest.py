@@ -11,18 +11,15 @@ LIMITED_CHARGER = ChargerParams(max_charge_power_w=87.6)
 
 
 @pytest.fixture(autouse=True)
-def fresh_uncut_pace(monkeypatch):
+def fresh_uncut_pace():
     """Each test starts with PyVRP's uncut steps at the timing model's pace: the process-wide
     pace (`service.solvers.uncut_pace.UNCUT_PACE`) follows whatever ran before, and a test's
     refinement decisions must not depend on the tests that ran before it."""
-    import service.solvers.pyvrp_adapter as pyvrp_adapter
-    import service.solvers.refine as refine_module
-    from service.solvers.uncut_pace import UncutPace
+    from service.solvers.uncut_pace import UNCUT_PACE
 
-    fresh = UncutPace()
-    monkeypatch.setattr(refine_module, "UNCUT_PACE", fresh)
-    monkeypatch.setattr(pyvrp_adapter, "UNCUT_PACE", fresh)
-    return fresh
+    UNCUT_PACE.reset()
+    yield UNCUT_PACE
+    UNCUT_PACE.reset()
 
 
 @pytest.fixture

@@ -20,7 +20,7 @@ SETTINGS = TIMING.pyvrp_uncut_pace
 
 @pytest.fixture
 def pace(fresh_uncut_pace) -> UncutPace:
-    """The fresh pace both modules read in this test (conftest's `fresh_uncut_pace`)."""
+    """The process's pace, reset for this test (conftest's `fresh_uncut_pace`)."""
     return fresh_uncut_pace
 
 

@@ -57,8 +57,7 @@ def load_planner(settings: Settings) -> PlannerState:
             reason = f"the model in {settings.model_dir} could not be loaded: {type(err).__name__}: {err}"
             reason = reason[:500]
         else:
-            fallback = ClassicalPlanner()
-            fallback.warm_up()
+            fallback = ClassicalPlanner()  # warmed up with the learned planner (one process)
             freeze_loaded_objects()
             return PlannerState(
                 planner, fallback, ready=True, kind="learned", reason=None, model=planner.model

@@ -27,9 +27,17 @@ from service.timing import TIMING, Budget
 class ClassicalPlanner:
     """Clarke-Wright + refinement; `reason` is the fallback reason its answers carry (None: not a fallback)."""
 
-    def __init__(self, reason: str | None = "no learned model loaded", refine_method: str = "auto"):
+    def __init__(
+        self,
+        reason: str | None = "no learned model loaded",
+        refine_method: str = "auto",
+        observe_clarke_wright: Callable[[int, float], None] | None = None,
+    ):
+        """`observe_clarke_wright(n_points, cpu_ms)` is told how long each Clarke-Wright run took
+        the planning thread (the learned planner's cost model)."""
         self.reason = reason
         self.refine_method = refine_method
+        self.observe_clarke_wright = observe_clarke_wright
 
     @property
     def model(self) -> ModelInfo:
@@ -52,16 +60,14 @@ class ClassicalPlanner:
         refine_trips: bool,
         reason: str | None,
         fallback: bool = True,
-        observe_clarke_wright: Callable[[int, float], None] | None = None,
     ) -> Outcome:
         """Clarke-Wright's trips (refined to `budget` when `refine_trips`), as a plan's outcome:
         a fallback with `reason` (the model could not be used), or with `fallback` false a choice
-        whose `reason` says why. `observe_clarke_wright(n_points, cpu_ms)` is told how long
-        Clarke-Wright took this thread (a cost model's `observe_clarke_wright`)."""
+        whose `reason` says why."""
         t0, cpu_0 = time.perf_counter(), time.thread_time()
         trips = clarke_wright_trips(instance)
-        if observe_clarke_wright is not None:
-            observe_clarke_wright(instance.n_points, (time.thread_time() - cpu_0) * 1000.0)
+        if self.observe_clarke_wright is not None:
+            self.observe_clarke_wright(instance.n_points, (time.thread_time() - cpu_0) * 1000.0)
         if fallback:
             found = Outcome(trips, "clarke-wright", fallback=reason is not None, fallback_reason=reason)
         else:

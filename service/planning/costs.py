@@ -18,6 +18,7 @@ from service.inference.onnx_policy import OnnxPolicy
 from service.inference.problems import RoutingBatch
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.timing import TIMING
+from service.timing.running import toward_in_logs
 
 _DEFAULTS = TIMING.cost_model_defaults
 
@@ -79,9 +80,7 @@ class CostModel:
         settings = TIMING.cost_model_pace
         if not cpu_ms >= settings.min_cpu_ms:
             return
-        ratio = _bounded_pace(wall_ms / cpu_ms)
-        log_pace = (1.0 - settings.weight) * math.log(self.pace) + settings.weight * math.log(ratio)
-        self.pace = _bounded_pace(math.exp(log_pace))
+        self.pace = toward_in_logs(self.pace, wall_ms / cpu_ms, settings.weight, settings.min, settings.max)
         self.observations += 1
 
     def observe_speed(self, cpu_ms: float, fitted_ms: float) -> None:
@@ -90,9 +89,9 @@ class CostModel:
         settings = TIMING.cost_model_speed
         if not (fitted_ms >= settings.min_fitted_ms and cpu_ms > 0.0):
             return
-        ratio = min(max(cpu_ms / fitted_ms, settings.min), settings.max)
-        log_speed = (1.0 - settings.weight) * math.log(self.speed) + settings.weight * math.log(ratio)
-        self.speed = min(max(math.exp(log_speed), settings.min), settings.max)
+        self.speed = toward_in_logs(
+            self.speed, cpu_ms / fitted_ms, settings.weight, settings.min, settings.max
+        )
         self.speed_observations += 1
 
     def observe_clarke_wright(self, n_points: int, cpu_ms: float) -> None:

@@ -85,7 +85,11 @@ class LearnedPlanner:
         self.settings = settings or PlannerSettings()
         self.costs = CostModel()
         self.warmed_up = False
-        self.classical = ClassicalPlanner(reason=None, refine_method=self.settings.refine_method)
+        self.classical = ClassicalPlanner(
+            reason=None,
+            refine_method=self.settings.refine_method,
+            observe_clarke_wright=lambda n_points, cpu_ms: self.costs.observe_clarke_wright(n_points, cpu_ms),
+        )
         table = ValueTable.from_manifest(policy.manifest) if self.settings.use_value_table else None
         self.value_table: ValueTable | None = table
 
@@ -208,22 +212,13 @@ class LearnedPlanner:
 
     def fallback(self, instance: Instance, budget: Budget, refine_trips: bool, reason: str) -> Outcome:
         """The classical planner's outcome, marked as a fallback with `reason`."""
-        return self.classical.outcome(
-            instance, budget, refine_trips, reason, observe_clarke_wright=self.costs.observe_clarke_wright
-        )
+        return self.classical.outcome(instance, budget, refine_trips, reason)
 
     def classical_choice(
         self, instance: Instance, budget: Budget, refine_trips: bool, reason: str
     ) -> Outcome:
         """The classical planner's outcome, chosen over the model's for `reason` (not a fallback)."""
-        return self.classical.outcome(
-            instance,
-            budget,
-            refine_trips,
-            reason,
-            fallback=False,
-            observe_clarke_wright=self.costs.observe_clarke_wright,
-        )
+        return self.classical.outcome(instance, budget, refine_trips, reason, fallback=False)
 
     def refined(self, instance: Instance, outcome: Outcome, budget: Budget) -> Outcome:
         patience_s = TIMING.refine_patience_s(instance.n_points)

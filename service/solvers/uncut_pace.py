@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass, field
 
 from service.timing import TIMING
+from service.timing.running import toward_in_logs
 
 
 @dataclass
@@ -38,15 +39,20 @@ class UncutPace:
             math.log(self.observed_pace) * 0.5 ** (elapsed_s / TIMING.pyvrp_uncut_pace.half_life_s)
         )
 
+    def reset(self) -> None:
+        """Back to the timing model's predictions, as at start-up (tests)."""
+        with self._lock:
+            self.observed_pace, self.observed_at, self.observations = 1.0, time.monotonic(), 0
+
     def observe(self, wall_s: float, predicted_s: float) -> None:
         """Move the pace towards one step's wall time over its prediction (unscaled)."""
         settings = TIMING.pyvrp_uncut_pace
         if not (predicted_s * 1000.0 >= settings.min_predicted_ms and wall_s > 0.0):
             return
-        ratio = min(max(wall_s / predicted_s, settings.min), settings.max)
         with self._lock:
-            log_pace = (1.0 - settings.weight) * math.log(self.pace) + settings.weight * math.log(ratio)
-            self.observed_pace = min(max(math.exp(log_pace), settings.min), settings.max)
+            self.observed_pace = toward_in_logs(
+                self.pace, wall_s / predicted_s, settings.weight, settings.min, settings.max
+            )
             self.observed_at = time.monotonic()
             self.observations += 1
 
