@@ -3,7 +3,7 @@
 Runs against the code it judged (`savings_link_weights_share`; the link weights were removed
 afterwards): the first rule at commit b8f86cf (share 0.25, instances 120-125), the second at
 9678503 (share 0.1) with `python benchmarks/results/large_short/rule_session25.py 126`.
-Session 26's rule (rule_session26.md) is this script at 0941cda with the weights' share given:
+Session 26's rule (rule_session26.md) is this script at 1e8f1bb with the weights' share given:
 `python benchmarks/results/large_short/rule_session25.py 132 0.25`.
 """
 import sys, time, itertools, dataclasses, numpy as np
