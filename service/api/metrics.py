@@ -24,7 +24,7 @@ from service.planning.result import ModelInfo
 
 LATENCY_BUCKETS_S = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0)
 POINTS_BUCKETS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000)
-KNOWN_STRATEGIES = frozenset({"greedy", "sample", "beam", "multistart", "clarke-wright", "none"})
+KNOWN_STRATEGIES = frozenset({"greedy", "sample", "beam", "multistart", "clarke-wright", "sweep", "none"})
 _LABEL_SAFE = re.compile(r"^[a-z0-9_.+-]{1,32}$")
 
 

@@ -38,7 +38,7 @@ from service.planning.costs import CostModel
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, decoded_label, decoded_outcome, stage
 from service.planning.value_table import CHOICES, CLASSICAL, Expected, ValueTable, choice_strategy, pick
-from service.solvers.clarke_wright import clarke_wright_trips
+from service.solvers.sweep import START_LABELS, classical_start
 from service.timing import TIMING, Budget
 
 
@@ -83,7 +83,7 @@ def plan_auto(
     stages = []
     best = decode_stage(planner, context, Greedy(), budget.deadline, stages, label="greedy")
     outcome = decoded_outcome(best, batch)
-    classical_s, cw_trips = _classical_start(planner, instance, budget, stages)
+    classical_s, classical_trips, start_name = _classical_start(planner, instance, budget, stages)
     # a policy search only pays when greedy is already close to the classical start
     promising = best.mission_time_s <= classical_s * (1.0 + settings.search_if_within)
     search_budget = budget.split(settings.search_share) if refine else budget
@@ -98,10 +98,10 @@ def plan_auto(
             outcome = decoded_outcome(best, batch)
     if classical_s < best.mission_time_s:
         reason = (
-            f"Clarke-Wright's start ({classical_s:.1f} s) was shorter than the policy's best "
+            f"{START_LABELS[start_name]} ({classical_s:.1f} s) was shorter than the policy's best "
             f"({best.mission_time_s:.1f} s, {decoded_label(best)})"
         )
-        outcome = Outcome(cw_trips, "clarke-wright", sectors=outcome.sectors, reason=reason)
+        outcome = Outcome(classical_trips, start_name, sectors=outcome.sectors, reason=reason)
     outcome.stages = stages
     return planner.refined(instance, outcome, budget) if refine else outcome
 
@@ -196,14 +196,14 @@ def run_choice(
     decoded = decode_stage(planner, context, strategy, decode_budget.deadline, stages)
     outcome = decoded_outcome(decoded, batch)
     outcome.reason = reason
-    classical_s, cw_trips = _classical_start(planner, instance, budget, stages)
+    classical_s, classical_trips, start_name = _classical_start(planner, instance, budget, stages)
     if classical_s < decoded.mission_time_s:
         outcome = Outcome(
-            cw_trips,
-            "clarke-wright",
+            classical_trips,
+            start_name,
             sectors=outcome.sectors,
             reason=(reason + "; " if reason else "")
-            + f"Clarke-Wright's start ({classical_s:.1f} s) was shorter than {decoded_label(decoded)}'s "
+            + f"{START_LABELS[start_name]} ({classical_s:.1f} s) was shorter than {decoded_label(decoded)}'s "
             f"({decoded.mission_time_s:.1f} s)",
         )
     outcome.stages = stages
@@ -228,15 +228,20 @@ def decode_stage(
 
 
 def _classical_start(planner: LearnedPlanner, instance: Instance, budget: Budget, stages: list):
-    """Clarke-Wright's trips and mission time when it fits what is left (else inf, None)."""
+    """The classical start's (`sweep.classical_start`: Clarke-Wright, or the sweep on large
+    short-trip missions with a short budget) name, trips and mission time when it fits what is
+    left (else inf, None, None). Both are predicted by Clarke-Wright's fit: at n = 1000 with
+    the base at a corner the sweep took 16-34 ms where Clarke-Wright took 24-32 ms."""
     predicted_ms = planner.costs.cw_ms(instance.n_points) * TIMING.prediction_safety
-    if not planner.settings.classical_candidate or predicted_ms >= budget.left_ms():
-        return math.inf, None
-    t0, cpu_0 = time.perf_counter(), time.thread_time()
-    trips = clarke_wright_trips(instance)
-    planner.costs.observe_clarke_wright(instance.n_points, (time.thread_time() - cpu_0) * 1000.0)
-    stages.append(stage("clarke-wright", t0, instance, trips))
-    return stages[-1].mission_time_s, trips
+    left_ms = budget.left_ms()
+    if not planner.settings.classical_candidate or predicted_ms >= left_ms:
+        return math.inf, None, None
+    t0 = time.perf_counter()
+    name, trips, cw_cpu_ms = classical_start(instance, left_ms)
+    if cw_cpu_ms is not None:
+        planner.costs.observe_clarke_wright(instance.n_points, cw_cpu_ms)
+    stages.append(stage(name, t0, instance, trips))
+    return stages[-1].mission_time_s, trips, name
 
 
 def _greedy_does_not_fit(

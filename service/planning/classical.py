@@ -1,4 +1,5 @@
-"""The classical planner: Clarke-Wright savings, refined to the deadline (our search, then PyVRP).
+"""The classical planner: Clarke-Wright savings (or the sweep, `sweep.classical_start`), refined
+to the deadline (our search, then PyVRP).
 
 The one classical path: the learned planner answers with it outside the policy's range
 (a fallback), the API serves it when no model could be loaded (degraded mode) and when
@@ -21,6 +22,7 @@ from service.planning.result import CLASSICAL_MODEL, ModelInfo, PlanResult
 from service.planning.start import plan_from_start
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.refine import refine, warm_up_uncut_steps
+from service.solvers.sweep import classical_start
 from service.timing import TIMING, Budget
 
 
@@ -61,18 +63,19 @@ class ClassicalPlanner:
         reason: str | None,
         fallback: bool = True,
     ) -> Outcome:
-        """Clarke-Wright's trips (refined to `budget` when `refine_trips`), as a plan's outcome:
-        a fallback with `reason` (the model could not be used), or with `fallback` false a choice
-        whose `reason` says why."""
-        t0, cpu_0 = time.perf_counter(), time.thread_time()
-        trips = clarke_wright_trips(instance)
-        if self.observe_clarke_wright is not None:
-            self.observe_clarke_wright(instance.n_points, (time.thread_time() - cpu_0) * 1000.0)
+        """The classical start's trips (`sweep.classical_start`: Clarke-Wright, or the sweep on
+        large short-trip missions with a short budget), refined to `budget` when `refine_trips`,
+        as a plan's outcome: a fallback with `reason` (the model could not be used), or with
+        `fallback` false a choice whose `reason` says why."""
+        t0 = time.perf_counter()
+        name, trips, cw_cpu_ms = classical_start(instance, budget.left_ms())
+        if self.observe_clarke_wright is not None and cw_cpu_ms is not None:
+            self.observe_clarke_wright(instance.n_points, cw_cpu_ms)
         if fallback:
-            found = Outcome(trips, "clarke-wright", fallback=reason is not None, fallback_reason=reason)
+            found = Outcome(trips, name, fallback=reason is not None, fallback_reason=reason)
         else:
-            found = Outcome(trips, "clarke-wright", reason=reason)
-        found.stages.append(stage("clarke-wright", t0, instance, trips))
+            found = Outcome(trips, name, reason=reason)
+        found.stages.append(stage(name, t0, instance, trips))
         if not refine_trips:
             return found
         patience_s = TIMING.refine_patience_s(instance.n_points)

@@ -29,6 +29,7 @@ SWEEP_MAX_BUDGET_MS = 200.0  # at 300 ms the sweep's start refined no better (ru
 
 SWEEP = "sweep"
 CLARKE_WRIGHT = "clarke-wright"
+START_LABELS = {SWEEP: "the sweep's start", CLARKE_WRIGHT: "Clarke-Wright's start"}  # for reasons
 
 
 def sweep_pays(instance: Instance) -> bool:
