@@ -94,9 +94,11 @@ def test_the_size_threshold_is_the_timing_tables(n):
 
 def test_pyvrp_passes_first_on_large_instances_with_time_for_it():
     large, small = corner_instance(500, 4), corner_instance(TIMING.pyvrp_setup_small_max_points, 4)
-    assert pyvrp_pass_first_pays(large, time.perf_counter() + 0.3)
-    assert not pyvrp_pass_first_pays(large, time.perf_counter() + 0.03)  # 26 ms of set-up, 40 of pass
-    assert not pyvrp_pass_first_pays(small, time.perf_counter() + 1.0)  # our search first up to 100
+    trips = len(clarke_wright_trips(large))
+    assert pyvrp_pass_first_pays(large, time.perf_counter() + 0.3, trips)
+    # 26 ms of set-up, 0.005 x 500 x trips (about 12) = 30 ms of pass
+    assert not pyvrp_pass_first_pays(large, time.perf_counter() + 0.03, trips)
+    assert not pyvrp_pass_first_pays(small, time.perf_counter() + 1.0, trips)  # our search first up to 100
 
 
 def test_refine_on_a_large_instance_starts_with_pyvrps_pass_not_our_search(monkeypatch):

@@ -46,18 +46,38 @@ def test_without_observations_the_pace_decays_towards_one_by_its_half_life():
     assert pace.pace == pytest.approx(math.sqrt(2.0), rel=1e-3)
 
 
+def test_after_observations_it_decays_towards_the_lowest_pace_observed():
+    pace = UncutPace()
+    pace.observe(0.1125, 0.050)  # 2.25 times the prediction: the pace moves half-way, to 1.5
+    assert pace.pace == pytest.approx(1.5, rel=1e-3)
+    for _ in range(50):
+        pace.observe(100.0, 0.010)  # then far slower: up to the bound, 4
+    pace.observed_at = time.monotonic() - SETTINGS.half_life_s
+    assert pace.pace == pytest.approx(1.5 * math.sqrt(4.0 / 1.5), rel=1e-3)  # log(4 / 1.5) halved
+    pace.observed_at = time.monotonic() - 100 * SETTINGS.half_life_s
+    assert pace.pace == pytest.approx(1.5, rel=1e-3)  # never below what was seen
+
+
+def test_the_pass_is_predicted_per_point_and_trip():
+    per = TIMING.pyvrp_pass_first_per_point_trip_ms  # 0.005 ms
+    assert pass_predicted_s(1000, 17) == pytest.approx(per * 1000 * 17 / 1000.0)  # 85 ms
+    assert pass_predicted_s(1000, 17) == pytest.approx(2.0 * pass_predicted_s(500, 17))
+    assert pass_predicted_s(1000, 17) == pytest.approx(17 / 11 * pass_predicted_s(1000, 11))
+
+
 def test_the_predictions_that_decide_pass_first_scale_with_the_pace(pace):
     n = 1000
     instance = Instance.build([0.0, 0.0], np.random.default_rng(0).uniform(-5000.0, 5000.0, (n, 2)))
-    predicted_s = setup_predicted_s(n) + pass_predicted_s(n)  # 51 + 80 ms
+    trips = len(clarke_wright_trips(instance))
+    predicted_s = setup_predicted_s(n) + pass_predicted_s(n, trips)  # 51 + 0.005 x n x trips ms
     # a deadline where the prediction fits its share with 20 % to spare
     left_s = 1.2 * predicted_s / TIMING.pyvrp_pass_first_share
     deadline = time.perf_counter() + left_s + TIMING.pyvrp_overrun.s(n)
-    assert refine_module.pyvrp_pass_first_pays(instance, deadline)
+    assert refine_module.pyvrp_pass_first_pays(instance, deadline, trips)
     assert refine_module.pyvrp_setup_s(n) == pytest.approx(setup_predicted_s(n))
     pace.observed_pace = 1.5  # the set-ups and passes have run 1.5 times their predictions
     assert refine_module.pyvrp_setup_s(n) == pytest.approx(1.5 * setup_predicted_s(n), rel=1e-3)
-    assert not refine_module.pyvrp_pass_first_pays(instance, deadline)
+    assert not refine_module.pyvrp_pass_first_pays(instance, deadline, trips)
 
 
 def test_a_setup_and_a_pass_are_observed(pace):

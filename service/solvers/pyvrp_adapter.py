@@ -212,12 +212,12 @@ def pyvrp_setup(instance: Instance, seed: int = 0, num_neighbours: int = NUM_NEI
 def local_search_pass(setup: PyvrpSetup, instance: Instance, trips) -> list[list[int]]:
     """One exhaustive pass of PyVRP's local search (the set-up's neighbours and operators, only
     feasible moves) from `trips`: its trips when they are feasible in metres, else `trips`.
-    It cannot be cut short; its time is predicted by `TIMING.pyvrp_pass_first_per_point_ms`
+    It cannot be cut short; its time is predicted by `uncut_pace.pass_predicted_s`
     and told to `UNCUT_PACE`."""
     began = time.perf_counter()
     penalties = PenaltyManager(setup.params.penalty.midpoint_penalties(setup.data), setup.params.penalty)
     found = setup.ls(trips_solution(setup.data, trips), penalties.max_cost_evaluator(), exhaustive=True)
-    UNCUT_PACE.observe(time.perf_counter() - began, pass_predicted_s(instance.n_points))
+    UNCUT_PACE.observe(time.perf_counter() - began, pass_predicted_s(instance.n_points, len(trips)))
     if not found.is_feasible() or found.num_clients() != instance.n_points:
         return [list(t) for t in trips]
     passed = solution_trips(found)

@@ -52,7 +52,7 @@ def refine(
         raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
     if method == "pyvrp":
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
-    if method == "auto" and pyvrp_pass_first_pays(instance, deadline):
+    if method == "auto" and pyvrp_pass_first_pays(instance, deadline, len(trips)):
         from service.solvers.pyvrp_adapter import local_search_pass, pyvrp_setup
 
         setup = pyvrp_setup(instance, seed)
@@ -210,10 +210,11 @@ def cold_start_pays(instance: Instance, deadline: float) -> bool:
     return left_s >= TIMING.pyvrp_cold_start_min_s(instance.n_points) and not cancelled()
 
 
-def pyvrp_pass_first_pays(instance: Instance, deadline: float) -> bool:
+def pyvrp_pass_first_pays(instance: Instance, deadline: float, n_trips: int) -> bool:
     """Above `TIMING.pyvrp_setup_small_max_points` points (no start state), whether PyVRP's
-    set-up and one exhaustive pass of its local search (`TIMING.pyvrp_pass_first`: neither can
-    be cut short) are predicted to take at most its `share` of the time before PyVRP's stop.
+    set-up and one exhaustive pass of its local search from `n_trips` trips
+    (`TIMING.pyvrp_pass_first`: neither can be cut short) are predicted to take at most its
+    `share` of the time before PyVRP's stop.
 
     That pass (C++) reaches a better local optimum from Clarke-Wright, sooner, than our search
     (Python) at n = 500-1000, and leaves PyVRP's iterated search the rest of the time.
@@ -221,7 +222,7 @@ def pyvrp_pass_first_pays(instance: Instance, deadline: float) -> bool:
     n = instance.n_points
     if n <= TIMING.pyvrp_setup_small_max_points or instance.start is not None:
         return False
-    predicted_s = pyvrp_setup_s(n) + UNCUT_PACE.pace * pass_predicted_s(n)
+    predicted_s = pyvrp_setup_s(n) + UNCUT_PACE.pace * pass_predicted_s(n, n_trips)
     left_s = pyvrp_stop(instance, deadline) - time.perf_counter()
     return predicted_s <= TIMING.pyvrp_pass_first_share * left_s and not cancelled()
 

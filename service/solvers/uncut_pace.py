@@ -1,13 +1,15 @@
 """How long PyVRP's steps that cannot be cut short take on this machine: its set-up (data,
 neighbours, operators) and one exhaustive pass of its local search.
 
-The timing model predicts both per point (`TIMING.pyvrp_setup_s`, `pyvrp_pass_first`), with
-margin, on the machine they were measured on. `UNCUT_PACE` follows this process's machine:
+The timing model predicts both, with margin, on the machine they were measured on: the set-up
+per point (`TIMING.pyvrp_setup_s`), the pass per point and trip of its start
+(`pyvrp_pass_first`). `UNCUT_PACE` follows this process's machine:
 every such step predicted at `min_predicted_ms` or more is timed, and the running ratio of
 wall time over prediction (a mean in logarithms, within the timing model's `pyvrp_uncut_pace`
 bounds; never below 1) multiplies the predictions that decide whether these steps fit a
 budget. A pace high enough to keep PyVRP out would not be observed again, so without
-observations it decays towards 1 (its logarithm halves every `half_life_s`). One per process:
+observations it decays (its logarithm's distance to the floor halves every `half_life_s`)
+towards the lowest pace it has observed (1 before any): not faster than the machine was seen. One per process:
 the steps' speed is the machine's, whichever planner runs them.
 """
 
@@ -27,22 +29,24 @@ class UncutPace:
     """Wall time over predicted time of PyVRP's uncut steps, followed step by step."""
 
     observed_pace: float = 1.0  # as of the last observation
+    lowest_pace: float = math.inf  # the lowest pace observed (the floor it decays to; 1 before any)
     observed_at: float = field(default_factory=time.monotonic)
     observations: int = 0
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
 
     @property
     def pace(self) -> float:
-        """The pace now: the last observed one, decayed towards 1 since then."""
+        """The pace now: the last observed one, decayed towards the lowest observed since then."""
         elapsed_s = max(time.monotonic() - self.observed_at, 0.0)
-        return math.exp(
-            math.log(self.observed_pace) * 0.5 ** (elapsed_s / TIMING.pyvrp_uncut_pace.half_life_s)
-        )
+        floor = min(self.lowest_pace, self.observed_pace) if self.observations else 1.0
+        above = math.log(self.observed_pace / floor)
+        return floor * math.exp(above * 0.5 ** (elapsed_s / TIMING.pyvrp_uncut_pace.half_life_s))
 
     def reset(self) -> None:
         """Back to the timing model's predictions, as at start-up (tests)."""
         with self._lock:
             self.observed_pace, self.observed_at, self.observations = 1.0, time.monotonic(), 0
+            self.lowest_pace = math.inf
 
     def observe(self, wall_s: float, predicted_s: float) -> None:
         """Move the pace towards one step's wall time over its prediction (unscaled)."""
@@ -53,6 +57,7 @@ class UncutPace:
             self.observed_pace = toward_in_logs(
                 self.pace, wall_s / predicted_s, settings.weight, settings.min, settings.max
             )
+            self.lowest_pace = min(self.lowest_pace, self.observed_pace)
             self.observed_at = time.monotonic()
             self.observations += 1
 
@@ -65,7 +70,7 @@ def setup_predicted_s(n_points: int) -> float:
     return TIMING.pyvrp_setup_s(n_points)
 
 
-def pass_predicted_s(n_points: int) -> float:
-    """One exhaustive pass of PyVRP's local search from Clarke-Wright on the timing model's
-    machine (`TIMING.pyvrp_pass_first_per_point_ms`)."""
-    return TIMING.pyvrp_pass_first_per_point_ms * n_points / 1000.0
+def pass_predicted_s(n_points: int, n_trips: int) -> float:
+    """One exhaustive pass of PyVRP's local search from a start of `n_trips` trips on the timing
+    model's machine (`TIMING.pyvrp_pass_first_per_point_trip_ms` x points x trips)."""
+    return TIMING.pyvrp_pass_first_per_point_trip_ms * n_points * max(1, n_trips) / 1000.0
