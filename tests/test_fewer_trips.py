@@ -96,7 +96,7 @@ def test_pyvrp_passes_first_on_large_instances_with_time_for_it():
     large, small = corner_instance(500, 4), corner_instance(TIMING.pyvrp_setup_small_max_points, 4)
     trips = len(clarke_wright_trips(large))
     assert pyvrp_pass_first_pays(large, time.perf_counter() + 0.3, trips)
-    # 26 ms of set-up, 0.005 x 500 x trips (about 12) = 30 ms of pass
+    # 26 ms of set-up, 0.014 x 500 x trips (about 12) = 84 ms of pass
     assert not pyvrp_pass_first_pays(large, time.perf_counter() + 0.03, trips)
     assert not pyvrp_pass_first_pays(small, time.perf_counter() + 1.0, trips)  # our search first up to 100
 

@@ -59,8 +59,8 @@ def test_after_observations_it_decays_towards_the_lowest_pace_observed():
 
 
 def test_the_pass_is_predicted_per_point_and_trip():
-    per = TIMING.pyvrp_pass_first_per_point_trip_ms  # 0.005 ms
-    assert pass_predicted_s(1000, 17) == pytest.approx(per * 1000 * 17 / 1000.0)  # 85 ms
+    per = TIMING.pyvrp_pass_first_per_point_trip_ms  # 0.014 ms
+    assert pass_predicted_s(1000, 17) == pytest.approx(per * 1000 * 17 / 1000.0)  # 238 ms
     assert pass_predicted_s(1000, 17) == pytest.approx(2.0 * pass_predicted_s(500, 17))
     assert pass_predicted_s(1000, 17) == pytest.approx(17 / 11 * pass_predicted_s(1000, 11))
 
@@ -69,7 +69,7 @@ def test_the_predictions_that_decide_pass_first_scale_with_the_pace(pace):
     n = 1000
     instance = Instance.build([0.0, 0.0], np.random.default_rng(0).uniform(-5000.0, 5000.0, (n, 2)))
     trips = len(clarke_wright_trips(instance))
-    predicted_s = setup_predicted_s(n) + pass_predicted_s(n, trips)  # 51 + 0.005 x n x trips ms
+    predicted_s = setup_predicted_s(n) + pass_predicted_s(n, trips)  # 51 + 0.014 x n x trips ms
     # a deadline where the prediction fits its share with 20 % to spare
     left_s = 1.2 * predicted_s / TIMING.pyvrp_pass_first_share
     deadline = time.perf_counter() + left_s + TIMING.pyvrp_overrun.s(n)
