@@ -7,12 +7,12 @@ import time
 
 import numpy as np
 
+import service.solvers.sweep as sweep_module
 from benchmarks.instances import make_instance
 from service.core.evaluate import evaluate_route
 from service.core.trips import trips_mission_time_s, trips_to_route
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.refine import refine
-import service.solvers.sweep as sweep_module
 from service.solvers.sweep import classical_start
 
 sweep_module.SWEEP_MAX_BUDGET_MS = 300.0  # the change under test
