@@ -12,6 +12,7 @@ from service.core.evaluate import evaluate_route
 from service.core.start import StartState
 from service.core.trips import trips_to_route
 from service.planning.classical import ClassicalPlanner
+from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.sweep import (
     SWEEP_MAX_BUDGET_MS,
     SWEEP_MIN_POINTS,
@@ -80,10 +81,10 @@ def test_the_sweep_pays_on_large_missions_with_short_trips_only():
 
 def test_the_classical_start_is_the_sweep_only_for_a_short_budget():
     instance = corner_instance(1000)
-    name, trips, cw_cpu_ms = classical_start(instance, SWEEP_MAX_BUDGET_MS)
-    assert (name, cw_cpu_ms) == ("sweep", None) and trips == sweep_trips(instance)
-    name, _, cw_cpu_ms = classical_start(instance, SWEEP_MAX_BUDGET_MS + 1.0)
-    assert name == "clarke-wright" and cw_cpu_ms > 0.0
+    name, trips = classical_start(instance, SWEEP_MAX_BUDGET_MS)
+    assert name == "sweep" and trips == sweep_trips(instance)
+    name, trips = classical_start(instance, SWEEP_MAX_BUDGET_MS + 1.0)
+    assert name == "clarke-wright" and trips == clarke_wright_trips(instance)
     assert classical_start(corner_instance(1000, base=(3500.0, 3500.0)), 100.0)[0] == "clarke-wright"
 
 
@@ -91,9 +92,10 @@ def test_the_classical_start_is_the_sweep_only_for_a_short_budget():
 def test_the_classical_planner_names_the_start_it_refined(budget_ms, start):
     instance = corner_instance(1000, seed=4)
     seen = []
-    planner = ClassicalPlanner(observe_clarke_wright=lambda n, ms: seen.append(n))
+    planner = ClassicalPlanner(observe_clarke_wright=lambda n, ms: seen.append((n, ms)))
     found = planner.outcome(instance, Budget.start(budget_ms), True, "no learned model loaded")
     assert found.strategy == start and found.stages[0].name == start
     assert found.fallback and found.refined
-    assert seen == ([1000] if start == "clarke-wright" else [])  # only Clarke-Wright's time is told
+    assert [n for n, _ in seen] == ([1000] if start == "clarke-wright" else [])  # only Clarke-Wright's
+    assert all(ms > 0.0 for _, ms in seen)  # its planning-thread CPU time
     evaluate_route(instance, trips_to_route(found.trips))

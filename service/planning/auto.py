@@ -38,7 +38,7 @@ from service.planning.costs import CostModel
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, decoded_label, decoded_outcome, stage
 from service.planning.value_table import CHOICES, CLASSICAL, Expected, ValueTable, choice_strategy, pick
-from service.solvers.sweep import START_LABELS, classical_start
+from service.solvers.sweep import START_LABELS
 from service.timing import TIMING, Budget
 
 
@@ -228,20 +228,17 @@ def decode_stage(
 
 
 def _classical_start(planner: LearnedPlanner, instance: Instance, budget: Budget, stages: list):
-    """The classical start's (`sweep.classical_start`: Clarke-Wright, or the sweep on large
-    short-trip missions with a short budget) name, trips and mission time when it fits what is
+    """The classical start's (`ClassicalPlanner.start`: Clarke-Wright, or the sweep on large
+    short-trip missions with a short budget) mission time, trips and name when it fits what is
     left (else inf, None, None). Both are predicted by Clarke-Wright's fit: at n = 1000 with
     the base at a corner the sweep took 16-34 ms where Clarke-Wright took 24-32 ms."""
     predicted_ms = planner.costs.cw_ms(instance.n_points) * TIMING.prediction_safety
     left_ms = budget.left_ms()
     if not planner.settings.classical_candidate or predicted_ms >= left_ms:
         return math.inf, None, None
-    t0 = time.perf_counter()
-    name, trips, cw_cpu_ms = classical_start(instance, left_ms)
-    if cw_cpu_ms is not None:
-        planner.costs.observe_clarke_wright(instance.n_points, cw_cpu_ms)
-    stages.append(stage(name, t0, instance, trips))
-    return stages[-1].mission_time_s, trips, name
+    name, trips, started = planner.classical.start(instance, left_ms)
+    stages.append(started)
+    return started.mission_time_s, trips, name
 
 
 def _greedy_does_not_fit(

@@ -18,11 +18,11 @@ from service.core.instance import Instance
 from service.planning.incumbent import plan_against_incumbent
 from service.planning.options import PlanOptions
 from service.planning.outcome import Outcome, stage
-from service.planning.result import CLASSICAL_MODEL, ModelInfo, PlanResult
+from service.planning.result import CLASSICAL_MODEL, ModelInfo, PlanResult, Stage
 from service.planning.start import plan_from_start
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.refine import refine, warm_up_uncut_steps
-from service.solvers.sweep import classical_start
+from service.solvers.sweep import CLARKE_WRIGHT, classical_start
 from service.timing import TIMING, Budget
 
 
@@ -55,6 +55,16 @@ class ClassicalPlanner:
         for n_points in (300, 1000):
             warm_up_uncut_steps(Instance.build([0.0, 0.0], rng.uniform(-5000.0, 5000.0, (n_points, 2))))
 
+    def start(self, instance: Instance, available_ms: float) -> tuple[str, list[list[int]], Stage]:
+        """The classical start (`sweep.classical_start`: Clarke-Wright, or the sweep on large
+        short-trip missions with a short budget) as a plan's stage: (its name, its trips, the
+        stage). A Clarke-Wright run's planning-thread CPU time is told to `observe_clarke_wright`."""
+        t0, cpu_0 = time.perf_counter(), time.thread_time()
+        name, trips = classical_start(instance, available_ms)
+        if name == CLARKE_WRIGHT and self.observe_clarke_wright is not None:
+            self.observe_clarke_wright(instance.n_points, (time.thread_time() - cpu_0) * 1000.0)
+        return name, trips, stage(name, t0, instance, trips)
+
     def outcome(
         self,
         instance: Instance,
@@ -63,19 +73,15 @@ class ClassicalPlanner:
         reason: str | None,
         fallback: bool = True,
     ) -> Outcome:
-        """The classical start's trips (`sweep.classical_start`: Clarke-Wright, or the sweep on
-        large short-trip missions with a short budget), refined to `budget` when `refine_trips`,
-        as a plan's outcome: a fallback with `reason` (the model could not be used), or with
+        """The classical start's trips (`start`), refined to `budget` when `refine_trips`, as a
+        plan's outcome: a fallback with `reason` (the model could not be used), or with
         `fallback` false a choice whose `reason` says why."""
-        t0 = time.perf_counter()
-        name, trips, cw_cpu_ms = classical_start(instance, budget.left_ms())
-        if self.observe_clarke_wright is not None and cw_cpu_ms is not None:
-            self.observe_clarke_wright(instance.n_points, cw_cpu_ms)
+        name, trips, started = self.start(instance, budget.left_ms())
         if fallback:
             found = Outcome(trips, name, fallback=reason is not None, fallback_reason=reason)
         else:
             found = Outcome(trips, name, reason=reason)
-        found.stages.append(stage(name, t0, instance, trips))
+        found.stages.append(started)
         if not refine_trips:
             return found
         patience_s = TIMING.refine_patience_s(instance.n_points)

@@ -42,8 +42,8 @@ class CostModel:
     a start-up beside other work can make half as fast again as the decodes that follow. It
     starts at 1 and follows the runs the fit predicts exactly, complete one-group greedy decodes
     and Clarke-Wright (`observe_speed`, the timing model's `cost_model_speed`). Clarke-Wright runs
-    in every `auto` plan and every fallback, so a fit that came out slow cannot keep the
-    policy out for good.
+    in every `auto` plan and every fallback (the sweep replaces it only from 700 points), so a
+    fit that came out slow cannot keep the policy out for good.
     """
 
     encoder: tuple[float, float, float] = _DEFAULTS.encoder_ms

@@ -15,7 +15,6 @@ with the base among the points it does not (`sweep_pays`).
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
@@ -25,7 +24,7 @@ from service.solvers.clarke_wright import clarke_wright_trips
 
 SWEEP_MAX_RANGE_NORM = 3.0  # R/s at most this: the short-trip regime
 SWEEP_MIN_POINTS = 700  # at n = 500 and 100 ms Clarke-Wright's start refined better (rule 27)
-SWEEP_MAX_BUDGET_MS = 200.0  # at 300 ms the sweep's start refined no better (rule 27)
+SWEEP_MAX_BUDGET_MS = 200.0  # at 300 ms: level (rule 27), or better with overruns (rule 27d)
 
 SWEEP = "sweep"
 CLARKE_WRIGHT = "clarke-wright"
@@ -42,16 +41,13 @@ def sweep_pays(instance: Instance) -> bool:
     )
 
 
-def classical_start(instance: Instance, available_ms: float) -> tuple[str, list[list[int]], float | None]:
-    """The classical start for `instance` with `available_ms` left to plan: (its name, its trips,
-    Clarke-Wright's CPU time in ms, None when the sweep ran instead). The sweep where it pays
-    and the budget is short (benchmarks/results/large_short/rule_session27c.md), else
-    Clarke-Wright."""
+def classical_start(instance: Instance, available_ms: float) -> tuple[str, list[list[int]]]:
+    """The classical start for `instance` with `available_ms` left to plan, (its name, its
+    trips): the sweep where it pays and the budget is short
+    (benchmarks/results/large_short/rule_session27c.md), else Clarke-Wright."""
     if available_ms <= SWEEP_MAX_BUDGET_MS and sweep_pays(instance):
-        return SWEEP, sweep_trips(instance), None
-    cpu_0 = time.thread_time()
-    trips = clarke_wright_trips(instance)
-    return CLARKE_WRIGHT, trips, (time.thread_time() - cpu_0) * 1000.0
+        return SWEEP, sweep_trips(instance)
+    return CLARKE_WRIGHT, clarke_wright_trips(instance)
 
 
 def sweep_trips(instance: Instance) -> list[list[int]]:

@@ -8,9 +8,10 @@ every such step predicted at `min_predicted_ms` or more is timed, and the runnin
 wall time over prediction (a mean in logarithms, within the timing model's `pyvrp_uncut_pace`
 bounds; never below 1) multiplies the predictions that decide whether these steps fit a
 budget. A pace high enough to keep PyVRP out would not be observed again, so without
-observations it decays (its logarithm's distance to the floor halves every `half_life_s`)
-towards the lowest pace it has observed (1 before any): not faster than the machine was seen. One per process:
-the steps' speed is the machine's, whichever planner runs them.
+observations it decays towards the lowest pace it has observed (1 before any: the machine
+has not been seen faster), its distance to that floor in logarithms halving every
+`half_life_s`. One per process: the steps' speed is the machine's, whichever planner runs
+them.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ class UncutPace:
     def pace(self) -> float:
         """The pace now: the last observed one, decayed towards the lowest observed since then."""
         elapsed_s = max(time.monotonic() - self.observed_at, 0.0)
-        floor = min(self.lowest_pace, self.observed_pace) if self.observations else 1.0
+        floor = self.lowest_pace if self.observations else 1.0
         above = math.log(self.observed_pace / floor)
         return floor * math.exp(above * 0.5 ** (elapsed_s / TIMING.pyvrp_uncut_pace.half_life_s))
 

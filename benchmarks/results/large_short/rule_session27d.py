@@ -34,7 +34,7 @@ for n in (750, 1000):
                         if arm == "cw":
                             name, start = "clarke-wright", clarke_wright_trips(instance)
                         else:
-                            name, start, _ = classical_start(instance, budget_ms)
+                            name, start = classical_start(instance, budget_ms)
                         trips = refine(instance, start, t0 + budget_ms / 1000.0 - 0.008)
                         wall_ms = (time.perf_counter() - t0) * 1000.0
                         gc.unfreeze()
