@@ -101,6 +101,11 @@ def test_a_slow_setup_stops_being_run_past_the_deadline(pace, monkeypatch):
         return real_problem_data(inst, *args, **kwargs)
 
     monkeypatch.setattr(pyvrp_adapter, "problem_data", slow_problem_data)
+    # the pass predicted at 80 ms, about what it takes here (centre base, 11 trips), so that the
+    # first refinement begins with PyVRP's set-up and pass: with the timing model's 154 ms it
+    # began with our search, and whether PyVRP then set up in that run or the next depended on
+    # how long our search took (2 of 8 runs failed)
+    monkeypatch.setattr(refine_module, "pass_predicted_s", lambda n_points, n_trips: 0.080)
     late_ms = []
     for _ in range(3):
         deadline = time.perf_counter() + 0.2
