@@ -192,6 +192,7 @@ class PyvrpSetup:
     rng: RandomNumberGenerator
     ls: LocalSearch
     params: SolveParams
+    num_neighbours: int = NUM_NEIGHBOURS  # each client's granular neighbours
 
 
 def pyvrp_setup(instance: Instance, seed: int = 0, num_neighbours: int = NUM_NEIGHBOURS) -> PyvrpSetup:
@@ -206,18 +207,20 @@ def pyvrp_setup(instance: Instance, seed: int = 0, num_neighbours: int = NUM_NEI
         if op.supports(data):
             ls.add_operator(op(data))
     UNCUT_PACE.observe(time.perf_counter() - began, setup_predicted_s(instance.n_points))
-    return PyvrpSetup(data, rng, ls, params)
+    return PyvrpSetup(data, rng, ls, params, num_neighbours)
 
 
 def local_search_pass(setup: PyvrpSetup, instance: Instance, trips) -> list[list[int]]:
     """One exhaustive pass of PyVRP's local search (the set-up's neighbours and operators, only
     feasible moves) from `trips`: its trips when they are feasible in metres, else `trips`.
-    It cannot be cut short; its time is predicted by `uncut_pace.pass_predicted_s`
-    and told to `UNCUT_PACE`."""
+    It cannot be cut short; its time is predicted by `uncut_pace.pass_predicted_s` and, for
+    the neighbourhood sizes the timing model has measured, told to `UNCUT_PACE`."""
     began = time.perf_counter()
     penalties = PenaltyManager(setup.params.penalty.midpoint_penalties(setup.data), setup.params.penalty)
     found = setup.ls(trips_solution(setup.data, trips), penalties.max_cost_evaluator(), exhaustive=True)
-    UNCUT_PACE.observe(time.perf_counter() - began, pass_predicted_s(instance.n_points, len(trips)))
+    if setup.num_neighbours in TIMING.pyvrp_pass_first_per_point_trip_ms:
+        predicted_s = pass_predicted_s(instance.n_points, len(trips), setup.num_neighbours)
+        UNCUT_PACE.observe(time.perf_counter() - began, predicted_s)
     if not found.is_feasible() or found.num_clients() != instance.n_points:
         return [list(t) for t in trips]
     passed = solution_trips(found)
@@ -230,11 +233,12 @@ def with_vehicles(setup: PyvrpSetup, instance: Instance, num_vehicles: int) -> P
     to most of a set-up; it cannot be cut short)."""
     vehicle = VehicleType(num_available=num_vehicles, max_distance=range_units(instance))
     data = setup.data.replace(vehicle_types=[vehicle])
-    ls = LocalSearch(data, setup.rng, granular_neighbours(instance), PerturbationManager())
+    neighbours = granular_neighbours(instance, setup.num_neighbours)
+    ls = LocalSearch(data, setup.rng, neighbours, PerturbationManager())
     for op in setup.params.operators:
         if op.supports(data):
             ls.add_operator(op(data))
-    return PyvrpSetup(data, setup.rng, ls, setup.params)
+    return PyvrpSetup(data, setup.rng, ls, setup.params, setup.num_neighbours)
 
 
 def run_pyvrp(

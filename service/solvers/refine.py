@@ -41,8 +41,9 @@ def refine(
     "numpy": our local search; "pyvrp": PyVRP seeded with the trips; "auto": our local
     search (stopped early enough to leave PyVRP its minimum on small instances, see
     `_local_search_deadline`), then PyVRP seeded with its result for the time left when
-    that pays for PyVRP's set-up. On large instances, when `pyvrp_pass_first_pays`, one
-    exhaustive pass of PyVRP's local search takes our search's place. When
+    that pays for PyVRP's set-up. On large instances, when `pyvrp_pass_first_neighbours` finds
+    a neighbourhood that fits, one exhaustive pass of PyVRP's local search over it takes our
+    search's place. When
     `cold_start_pays`, PyVRP first runs from its own start for half of the time left and
     the better route seeds the second half; otherwise, when `fewer_trips_pays`, PyVRP first
     looks for a route with one trip fewer (`_better_of_one_trip_fewer`). PyVRP stops early
@@ -52,10 +53,11 @@ def refine(
         raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
     if method == "pyvrp":
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
-    if method == "auto" and pyvrp_pass_first_pays(instance, deadline, len(trips)):
+    pass_neighbours = pyvrp_pass_first_neighbours(instance, deadline, len(trips)) if method == "auto" else None
+    if pass_neighbours:
         from service.solvers.pyvrp_adapter import local_search_pass, pyvrp_setup
 
-        setup = pyvrp_setup(instance, seed)
+        setup = pyvrp_setup(instance, seed, pass_neighbours)
         start = order_trips(instance, trips)
         passed = order_trips(instance, local_search_pass(setup, instance, start))
         return _then_pyvrp(instance, _shorter(instance, passed, start), deadline, seed, patience_s, setup)
@@ -210,21 +212,26 @@ def cold_start_pays(instance: Instance, deadline: float) -> bool:
     return left_s >= TIMING.pyvrp_cold_start_min_s(instance.n_points) and not cancelled()
 
 
-def pyvrp_pass_first_pays(instance: Instance, deadline: float, n_trips: int) -> bool:
-    """Above `TIMING.pyvrp_setup_small_max_points` points (no start state), whether PyVRP's
-    set-up and one exhaustive pass of its local search from `n_trips` trips
-    (`TIMING.pyvrp_pass_first`: neither can be cut short) are predicted to take at most its
-    `share` of the time before PyVRP's stop.
+def pyvrp_pass_first_neighbours(instance: Instance, deadline: float, n_trips: int) -> int | None:
+    """Above `TIMING.pyvrp_setup_small_max_points` points (no start state), the widest PyVRP
+    neighbourhood (granular neighbours per client, of those `TIMING.pyvrp_pass_first` has
+    measured) for which PyVRP's set-up and one exhaustive pass of its local search from
+    `n_trips` trips (neither can be cut short) are predicted to take at most its `share` of
+    the time before PyVRP's stop; None when none fits (then our search goes first).
 
-    That pass (C++) reaches a better local optimum from Clarke-Wright, sooner, than our search
-    (Python) at n = 500-1000, and leaves PyVRP's iterated search the rest of the time.
+    That pass (C++) reaches a better local optimum from the classical start, sooner, than our
+    search (Python) at n = 500-1000, and leaves PyVRP's iterated search, over the same
+    neighbourhood, the rest of the time. 20 neighbours take about half of 50's time.
     """
     n = instance.n_points
     if n <= TIMING.pyvrp_setup_small_max_points or instance.start is not None:
-        return False
-    predicted_s = pyvrp_setup_s(n) + UNCUT_PACE.pace * pass_predicted_s(n, n_trips)
+        return None
     left_s = pyvrp_stop(instance, deadline) - time.perf_counter()
-    return predicted_s <= TIMING.pyvrp_pass_first_share * left_s and not cancelled()
+    for num_neighbours in sorted(TIMING.pyvrp_pass_first_per_point_trip_ms, reverse=True):
+        predicted_s = pyvrp_setup_s(n) + UNCUT_PACE.pace * pass_predicted_s(n, n_trips, num_neighbours)
+        if predicted_s <= TIMING.pyvrp_pass_first_share * left_s:
+            return None if cancelled() else num_neighbours
+    return None
 
 
 def fewer_trips_pays(instance: Instance, deadline: float, trips) -> bool:
@@ -313,7 +320,7 @@ __all__ = [
     "fewer_trips_pays",
     "one_trip_fewer_seed",
     "pyvrp_overrun_s",
-    "pyvrp_pass_first_pays",
+    "pyvrp_pass_first_neighbours",
     "pyvrp_setup_s",
     "pyvrp_stop",
     "pyvrp_worthwhile",

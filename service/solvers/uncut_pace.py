@@ -2,8 +2,8 @@
 neighbours, operators) and one exhaustive pass of its local search.
 
 The timing model predicts both, with margin, on the machine they were measured on: the set-up
-per point (`TIMING.pyvrp_setup_s`), the pass per point and trip of its start
-(`pyvrp_pass_first`). `UNCUT_PACE` follows this process's machine:
+per point (`TIMING.pyvrp_setup_s`), the pass per point and trip of its start, by
+neighbourhood size (`pyvrp_pass_first`). `UNCUT_PACE` follows this process's machine:
 every such step predicted at `min_predicted_ms` or more is timed, and the running ratio of
 wall time over prediction (a mean in logarithms, within the timing model's `pyvrp_uncut_pace`
 bounds; never below 1) multiplies the predictions that decide whether these steps fit a
@@ -71,7 +71,13 @@ def setup_predicted_s(n_points: int) -> float:
     return TIMING.pyvrp_setup_s(n_points)
 
 
-def pass_predicted_s(n_points: int, n_trips: int) -> float:
-    """One exhaustive pass of PyVRP's local search from a start of `n_trips` trips on the timing
-    model's machine (`TIMING.pyvrp_pass_first_per_point_trip_ms` x points x trips)."""
-    return TIMING.pyvrp_pass_first_per_point_trip_ms * n_points * max(1, n_trips) / 1000.0
+def pass_predicted_s(n_points: int, n_trips: int, num_neighbours: int) -> float:
+    """One exhaustive pass of PyVRP's local search over `num_neighbours` granular neighbours
+    from a start of `n_trips` trips on the timing model's machine
+    (`TIMING.pyvrp_pass_first_per_point_trip_ms[num_neighbours]` x points x trips); a
+    neighbourhood size the timing model has not measured is a ValueError."""
+    per_point_trip_ms = TIMING.pyvrp_pass_first_per_point_trip_ms.get(num_neighbours)
+    if per_point_trip_ms is None:
+        measured = ", ".join(str(k) for k in sorted(TIMING.pyvrp_pass_first_per_point_trip_ms))
+        raise ValueError(f"no pass time measured for {num_neighbours} neighbours (measured: {measured})")
+    return per_point_trip_ms * n_points * max(1, n_trips) / 1000.0

@@ -83,7 +83,7 @@ class TimingModel:
     pyvrp_exhaustive_pass: LinearMs
     pyvrp_cold_start_min_ms: float
     pyvrp_cold_start_per_point_ms: float
-    pyvrp_pass_first_per_point_trip_ms: float
+    pyvrp_pass_first_per_point_trip_ms: dict[int, float]  # by PyVRP's neighbourhood size
     pyvrp_pass_first_share: float
     fewer_trips_min_points: int
     fewer_trips_min_ms: float
@@ -148,7 +148,9 @@ def load_timing_model(path: str | Path = TABLE) -> TimingModel:
         pyvrp_exhaustive_pass=LinearMs(0.0, c["pyvrp_exhaustive_pass"]["per_point_ms"]),
         pyvrp_cold_start_min_ms=float(cold["min_ms"]),
         pyvrp_cold_start_per_point_ms=float(cold["per_point_ms"]),
-        pyvrp_pass_first_per_point_trip_ms=float(pass_first["per_point_trip_ms"]),
+        pyvrp_pass_first_per_point_trip_ms={
+            int(k): float(v) for k, v in pass_first["per_point_trip_ms"].items()
+        },
         pyvrp_pass_first_share=float(pass_first["share"]),
         fewer_trips_min_points=int(fewer["min_points"]),
         fewer_trips_min_ms=float(fewer["min_ms"]),
