@@ -6,7 +6,7 @@ the budget less the planner's own reserve (`TIMING.plan_reserve_ms`), from the c
 variants switch off the steps `service.solvers.refine` takes on large instances:
 
 - `shipped`: as the service runs;
-- `no-pass-first`: our local search first, never PyVRP's exhaustive pass (`pyvrp_pass_first_pays`);
+- `no-pass-first`: our local search first, never PyVRP's exhaustive pass (`pyvrp_pass_first_neighbours`);
 - `no-fewer-trips`: no search for a route with a trip fewer (`fewer_trips_pays`);
 - `neither`: both off (the refinement before session 22).
 
@@ -31,15 +31,15 @@ from service.timing import TIMING
 
 VARIANTS = {
     "shipped": (),
-    "no-pass-first": ("pyvrp_pass_first_pays",),
+    "no-pass-first": ("pyvrp_pass_first_neighbours",),
     "no-fewer-trips": ("fewer_trips_pays",),
-    "neither": ("pyvrp_pass_first_pays", "fewer_trips_pays"),
+    "neither": ("pyvrp_pass_first_neighbours", "fewer_trips_pays"),
 }
 
 
 @contextmanager
 def switched_off(gates):
-    """The refine module with each named gate answering False."""
+    """The refine module with each named gate answering False (no step, no neighbourhood)."""
     saved = {name: getattr(refine_module, name) for name in gates}
     try:
         for name in gates:

@@ -331,7 +331,7 @@ def test_refine_ablation_switches_gates_off_and_back():
     from service.solvers import refine as module
 
     real = module.fewer_trips_pays
-    with switched_off(("fewer_trips_pays", "pyvrp_pass_first_pays")):
+    with switched_off(("fewer_trips_pays", "pyvrp_pass_first_neighbours")):
         assert module.fewer_trips_pays(None, 0.0, []) is False
-        assert module.pyvrp_pass_first_pays(None, 0.0) is False
+        assert not module.pyvrp_pass_first_neighbours(None, 0.0, 0)
     assert module.fewer_trips_pays is real

@@ -10,7 +10,7 @@ from service.core.start import StartState
 from service.core.trips import order_trips, trips_mission_time_s
 from service.solvers.clarke_wright import clarke_wright_trips
 from service.solvers.local_search import local_search
-from service.solvers.refine import fewer_trips_pays, one_trip_fewer_seed, pyvrp_pass_first_pays, refine
+from service.solvers.refine import fewer_trips_pays, one_trip_fewer_seed, pyvrp_pass_first_neighbours, refine
 from service.timing import TIMING
 from tests.test_local_search import assert_feasible_trips
 
@@ -55,7 +55,7 @@ def test_refine_tries_one_vehicle_fewer_then_warm_starts_from_the_better(monkeyp
     import service.solvers.pyvrp_adapter as adapter
     import service.solvers.refine as module
 
-    monkeypatch.setattr(module, "pyvrp_pass_first_pays", lambda *args: False)  # our search first
+    monkeypatch.setattr(module, "pyvrp_pass_first_neighbours", lambda *args: None)  # our search first
 
     instance = corner_instance(400, seed=5)
     start = local_search(instance, clarke_wright_trips(instance), time.perf_counter() + 5.0)
@@ -95,10 +95,10 @@ def test_the_size_threshold_is_the_timing_tables(n):
 def test_pyvrp_passes_first_on_large_instances_with_time_for_it():
     large, small = corner_instance(500, 4), corner_instance(TIMING.pyvrp_setup_small_max_points, 4)
     trips = len(clarke_wright_trips(large))
-    assert pyvrp_pass_first_pays(large, time.perf_counter() + 0.3, trips)
+    assert pyvrp_pass_first_neighbours(large, time.perf_counter() + 0.3, trips) == 50
     # 26 ms of set-up, 0.014 x 500 x trips (about 12) = 84 ms of pass
-    assert not pyvrp_pass_first_pays(large, time.perf_counter() + 0.03, trips)
-    assert not pyvrp_pass_first_pays(small, time.perf_counter() + 1.0, trips)  # our search first up to 100
+    assert pyvrp_pass_first_neighbours(large, time.perf_counter() + 0.03, trips) is None
+    assert pyvrp_pass_first_neighbours(small, time.perf_counter() + 1.0, trips) is None  # our search first up to 100
 
 
 def test_refine_on_a_large_instance_starts_with_pyvrps_pass_not_our_search(monkeypatch):

@@ -59,25 +59,59 @@ def test_after_observations_it_decays_towards_the_lowest_pace_observed():
 
 
 def test_the_pass_is_predicted_per_point_and_trip():
-    per = TIMING.pyvrp_pass_first_per_point_trip_ms  # 0.014 ms
-    assert pass_predicted_s(1000, 17) == pytest.approx(per * 1000 * 17 / 1000.0)  # 238 ms
-    assert pass_predicted_s(1000, 17) == pytest.approx(2.0 * pass_predicted_s(500, 17))
-    assert pass_predicted_s(1000, 17) == pytest.approx(17 / 11 * pass_predicted_s(1000, 11))
+    per = TIMING.pyvrp_pass_first_per_point_trip_ms[50]  # 0.014 ms
+    assert pass_predicted_s(1000, 17, 50) == pytest.approx(per * 1000 * 17 / 1000.0)  # 238 ms
+    assert pass_predicted_s(1000, 17, 50) == pytest.approx(2.0 * pass_predicted_s(500, 17, 50))
+    assert pass_predicted_s(1000, 17, 50) == pytest.approx(17 / 11 * pass_predicted_s(1000, 11, 50))
+    with pytest.raises(ValueError, match="no pass time measured for 13 neighbours"):
+        pass_predicted_s(1000, 17, 13)
 
 
 def test_the_predictions_that_decide_pass_first_scale_with_the_pace(pace):
     n = 1000
     instance = Instance.build([0.0, 0.0], np.random.default_rng(0).uniform(-5000.0, 5000.0, (n, 2)))
     trips = len(clarke_wright_trips(instance))
-    predicted_s = setup_predicted_s(n) + pass_predicted_s(n, trips)  # 51 + 0.014 x n x trips ms
+    predicted_s = setup_predicted_s(n) + pass_predicted_s(n, trips, 50)  # 51 + 0.014 x n x trips ms
     # a deadline where the prediction fits its share with 20 % to spare
     left_s = 1.2 * predicted_s / TIMING.pyvrp_pass_first_share
     deadline = time.perf_counter() + left_s + TIMING.pyvrp_overrun.s(n)
-    assert refine_module.pyvrp_pass_first_pays(instance, deadline, trips)
+    assert refine_module.pyvrp_pass_first_neighbours(instance, deadline, trips) == 50
     assert refine_module.pyvrp_setup_s(n) == pytest.approx(setup_predicted_s(n))
     pace.observed_pace = 1.5  # the set-ups and passes have run 1.5 times their predictions
     assert refine_module.pyvrp_setup_s(n) == pytest.approx(1.5 * setup_predicted_s(n), rel=1e-3)
-    assert not refine_module.pyvrp_pass_first_pays(instance, deadline, trips)
+    assert refine_module.pyvrp_pass_first_neighbours(instance, deadline, trips) is None
+
+
+def test_the_widest_measured_neighbourhood_that_fits_is_passed(pace, monkeypatch):
+    """With a second, narrower neighbourhood measured at half the time per point and trip, a
+    deadline that fits its pass but not the wide one's chooses it, and refine builds PyVRP's
+    set-up over it; a deadline that fits neither leaves our search first."""
+    n = 1000
+    instance = Instance.build([0.0, 0.0], np.random.default_rng(0).uniform(-5000.0, 5000.0, (n, 2)))
+    trips = clarke_wright_trips(instance)
+    wide = TIMING.pyvrp_pass_first_per_point_trip_ms[50]
+    monkeypatch.setitem(TIMING.pyvrp_pass_first_per_point_trip_ms, 20, wide / 2.0)
+    narrow_s = setup_predicted_s(n) + pass_predicted_s(n, len(trips), 20)
+    wide_s = setup_predicted_s(n) + pass_predicted_s(n, len(trips), 50)
+    left_s = (narrow_s + wide_s) / 2.0 / TIMING.pyvrp_pass_first_share  # between the two
+    deadline = time.perf_counter() + left_s + TIMING.pyvrp_overrun.s(n)
+    assert refine_module.pyvrp_pass_first_neighbours(instance, deadline, len(trips)) == 20
+    far = time.perf_counter() + 2.0 * wide_s / TIMING.pyvrp_pass_first_share + TIMING.pyvrp_overrun.s(n)
+    assert refine_module.pyvrp_pass_first_neighbours(instance, far, len(trips)) == 50
+    near = time.perf_counter() + 0.5 * narrow_s / TIMING.pyvrp_pass_first_share
+    assert refine_module.pyvrp_pass_first_neighbours(instance, near, len(trips)) is None
+
+    built = []
+    real_setup = pyvrp_adapter.pyvrp_setup
+
+    def spy(inst, seed=0, num_neighbours=pyvrp_adapter.NUM_NEIGHBOURS):
+        built.append(num_neighbours)
+        return real_setup(inst, seed, num_neighbours)
+
+    monkeypatch.setattr(pyvrp_adapter, "pyvrp_setup", spy)
+    monkeypatch.setattr(refine_module, "pyvrp_pass_first_neighbours", lambda *args: 20)
+    refine_module.refine(instance, trips, time.perf_counter() + 0.3)
+    assert built[:1] == [20]
 
 
 def test_a_setup_and_a_pass_are_observed(pace):
@@ -105,7 +139,7 @@ def test_a_slow_setup_stops_being_run_past_the_deadline(pace, monkeypatch):
     # first refinement begins with PyVRP's set-up and pass: with the timing model's 154 ms it
     # began with our search, and whether PyVRP then set up in that run or the next depended on
     # how long our search took (2 of 8 runs failed)
-    monkeypatch.setattr(refine_module, "pass_predicted_s", lambda n_points, n_trips: 0.080)
+    monkeypatch.setattr(refine_module, "pass_predicted_s", lambda n_points, n_trips, num_neighbours: 0.080)
     late_ms = []
     for _ in range(3):
         deadline = time.perf_counter() + 0.2

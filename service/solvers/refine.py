@@ -53,7 +53,9 @@ def refine(
         raise ValueError(f"unknown refine method {method!r}; choose one of {', '.join(REFINE_METHODS)}")
     if method == "pyvrp":
         return refine_with_pyvrp(instance, trips, deadline, seed, patience_s)
-    pass_neighbours = pyvrp_pass_first_neighbours(instance, deadline, len(trips)) if method == "auto" else None
+    pass_neighbours = (
+        pyvrp_pass_first_neighbours(instance, deadline, len(trips)) if method == "auto" else None
+    )
     if pass_neighbours:
         from service.solvers.pyvrp_adapter import local_search_pass, pyvrp_setup
 

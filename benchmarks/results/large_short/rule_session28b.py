@@ -49,7 +49,9 @@ for n in (500, 750, 1000):
                             if arm == "new":
                                 left_deadline = t0 + (budget_ms - reserve_ms) / 1000.0
                                 chosen = shipped(instance, left_deadline, len(start))
-                            trips = refine_module.refine(instance, start, t0 + (budget_ms - reserve_ms) / 1000.0)
+                            trips = refine_module.refine(
+                                instance, start, t0 + (budget_ms - reserve_ms) / 1000.0
+                            )
                             wall_ms = (time.perf_counter() - t0) * 1000.0
                             gc.unfreeze()
                             evaluate_route(instance, trips_to_route(trips))
@@ -73,11 +75,15 @@ def mean(rs):
 
 every = [r for rs in cells.values() for r in rs]
 for (n, budget_ms, regime), rs in cells.items():
-    print(f"cell n={n} {budget_ms} ms {regime}: {mean(rs):.4f} ({sum(r < 1 for r in rs)} of {len(rs)} better)")
+    print(
+        f"cell n={n} {budget_ms} ms {regime}: {mean(rs):.4f} ({sum(r < 1 for r in rs)} of {len(rs)} better)"
+    )
 for arm, ws in walls.items():
     over = [w / b - 1 for w, b in ws if w > b]
     print(f"{arm}: {len(over)} runs over budget (most {max(over, default=0) * 100:+.1f} %)")
 for (n, budget_ms, set_name), rs in touched.items():
     print(f"touched n={n} {budget_ms} ms {set_name}: {mean(rs):.4f} over {len(rs)}")
 hit = [r for rs in touched.values() for r in rs]
-print(f"all {len(every)}: {mean(every):.4f}; touched (the narrow pass predicted to fit) {len(hit)}: {mean(hit):.4f}")
+print(
+    f"all {len(every)}: {mean(every):.4f}; touched (the narrow pass predicted to fit) {len(hit)}: {mean(hit):.4f}"
+)
