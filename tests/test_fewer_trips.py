@@ -98,7 +98,9 @@ def test_pyvrp_passes_first_on_large_instances_with_time_for_it():
     assert pyvrp_pass_first_neighbours(large, time.perf_counter() + 0.3, trips) == 50
     # 26 ms of set-up, 0.014 x 500 x trips (about 12) = 84 ms of pass
     assert pyvrp_pass_first_neighbours(large, time.perf_counter() + 0.03, trips) is None
-    assert pyvrp_pass_first_neighbours(small, time.perf_counter() + 1.0, trips) is None  # our search first up to 100
+    assert (
+        pyvrp_pass_first_neighbours(small, time.perf_counter() + 1.0, trips) is None
+    )  # our search first up to 100
 
 
 def test_refine_on_a_large_instance_starts_with_pyvrps_pass_not_our_search(monkeypatch):
