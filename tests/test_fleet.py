@@ -219,7 +219,9 @@ def test_more_uavs_than_full_range_trips_fly_one_cluster_each():
     single = fleet.uav_instance(0, range(1, 25))
     fewest = ClassicalPlanner(reason=None).plan(single, PlanOptions(refine=False), Budget.unlimited())
     assert fewest.route.count(0) - 1 < 8  # the single-UAV plan needs fewer trips than UAVs
-    plan = plan_fleet(fleet, ClassicalPlanner(reason=None), PlanOptions(), Budget.start(500))
+    # 1.5 s: with 500 ms on a loaded 2-core host (two busy loops beside it) the sweep start that
+    # flies one cluster per UAV came after the budget's last start, and the makespan was 422 s
+    plan = plan_fleet(fleet, ClassicalPlanner(reason=None), PlanOptions(), Budget.start(1500))
     ev = evaluate_fleet(fleet, plan.routes)
     assert ev.makespan_s <= one_each * (1 + 1e-9)  # (a cluster flown either way: the planner's is no worse)
     assert [len(u.evaluation.trips) for u in ev.uavs] == [1] * 8
