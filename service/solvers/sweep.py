@@ -24,7 +24,7 @@ from service.solvers.clarke_wright import clarke_wright_trips
 
 SWEEP_MAX_RANGE_NORM = 3.0  # R/s at most this: the short-trip regime
 SWEEP_MIN_POINTS = 700  # at n = 500 and 100 ms Clarke-Wright's start refined better (rule 27)
-SWEEP_MAX_BUDGET_MS = 200.0  # at 300 ms: level (rule 27), or better with overruns (rule 27d)
+SWEEP_MAX_BUDGET_MS = 300.0  # time left to plan; 300 ms judged by rule 28c (0.983), longer not yet
 
 SWEEP = "sweep"
 CLARKE_WRIGHT = "clarke-wright"
@@ -43,8 +43,8 @@ def sweep_pays(instance: Instance) -> bool:
 
 def classical_start(instance: Instance, available_ms: float) -> tuple[str, list[list[int]]]:
     """The classical start for `instance` with `available_ms` left to plan, (its name, its
-    trips): the sweep where it pays and the budget is short
-    (benchmarks/results/large_short/rule_session27c.md), else Clarke-Wright."""
+    trips): the sweep where it pays and the budget is short (benchmarks/results/large_short/
+    rule_session27c.md, rule_session28c.md), else Clarke-Wright."""
     if available_ms <= SWEEP_MAX_BUDGET_MS and sweep_pays(instance):
         return SWEEP, sweep_trips(instance)
     return CLARKE_WRIGHT, clarke_wright_trips(instance)
