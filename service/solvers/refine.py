@@ -223,7 +223,8 @@ def pyvrp_pass_first_neighbours(instance: Instance, deadline: float, n_trips: in
 
     That pass (C++) reaches a better local optimum from the classical start, sooner, than our
     search (Python) at n = 500-1000, and leaves PyVRP's iterated search, over the same
-    neighbourhood, the rest of the time. 20 neighbours take about half of 50's time.
+    neighbourhood, the rest of the time. The timing model measures 50 neighbours (PyVRP's
+    default); a narrower pass was judged and left out (its `measured` text says why).
     """
     n = instance.n_points
     if n <= TIMING.pyvrp_setup_small_max_points or instance.start is not None:
