@@ -43,10 +43,10 @@ def refine(
     `_local_search_deadline`), then PyVRP seeded with its result for the time left when
     that pays for PyVRP's set-up. On large instances, when `pyvrp_pass_first_neighbours` finds
     a neighbourhood that fits, one exhaustive pass of PyVRP's local search over it takes our
-    search's place. When
-    `cold_start_pays`, PyVRP first runs from its own start for half of the time left and
-    the better route seeds the second half; otherwise, when `fewer_trips_pays`, PyVRP first
-    looks for a route with one trip fewer (`_better_of_one_trip_fewer`). PyVRP stops early
+    search's place. When `cold_start_pays`, PyVRP first runs from its own start for half of
+    the time left and the better route seeds the second half; otherwise, when
+    `fewer_trips_pays`, PyVRP first looks for a route with one trip fewer
+    (`_better_of_one_trip_fewer`). PyVRP stops early
     after `patience_s` without improvement (None: it runs to the deadline).
     """
     if method not in REFINE_METHODS:
