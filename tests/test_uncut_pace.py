@@ -67,6 +67,14 @@ def test_the_pass_is_predicted_per_point_and_trip():
         pass_predicted_s(1000, 17, 13)
 
 
+def test_the_pass_is_measured_for_pyvrps_own_neighbourhood():
+    """The pass-first step sets PyVRP up over a size the timing model lists, and PyVRP's
+    default (`pyvrp_adapter.NUM_NEIGHBOURS`) must be one of them: changing that default
+    without measuring its pass would leave pass-first on the old size."""
+    assert pyvrp_adapter.NUM_NEIGHBOURS in TIMING.pyvrp_pass_first_per_point_trip_ms
+    assert max(TIMING.pyvrp_pass_first_per_point_trip_ms) == pyvrp_adapter.NUM_NEIGHBOURS
+
+
 def test_the_predictions_that_decide_pass_first_scale_with_the_pace(pace):
     n = 1000
     instance = Instance.build([0.0, 0.0], np.random.default_rng(0).uniform(-5000.0, 5000.0, (n, 2)))
